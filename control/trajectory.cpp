@@ -110,6 +110,37 @@ TrajectorySample QuinticTrajectory::sample(double t_s) const noexcept {
 
 double QuinticTrajectory::end_time_s() const noexcept { return t0_s_ + duration_s_; }
 
+// ---------------------------------------------------------------- StopProfile
+
+void StopProfile::plan(const TrajectorySample& from, double decel_mps2, double min_duration_s) noexcept {
+  start_ = from;
+  const double speed = from.v_WD_mps.norm();
+  double T = std::isfinite(min_duration_s) && min_duration_s > 0.0 ? min_duration_s : 1e-3;
+  if (std::isfinite(decel_mps2) && decel_mps2 > 0.0 && std::isfinite(speed)) T = std::max(T, 1.5 * speed / decel_mps2);
+  duration_s_ = T;
+  // P(tau) = P0 + V0 tau + A0/2 tau^2 + c3 tau^3 + c4 tau^4 with P'(1) = P''(1) = 0.
+  const Vec3 V0 = from.v_WD_mps * T, A0 = from.a_WD_mps2 * (T * T);
+  coeff_[0] = from.p_WD_m;
+  coeff_[1] = V0;
+  coeff_[2] = 0.5 * A0;
+  coeff_[3] = -V0 - (2.0 / 3.0) * A0;
+  coeff_[4] = 0.5 * V0 + 0.25 * A0;
+  rest_ = TrajectorySample{};
+  rest_.p_WD_m = coeff_[0] + coeff_[1] + coeff_[2] + coeff_[3] + coeff_[4];
+}
+
+TrajectorySample StopProfile::sample(double t_since_s) const noexcept {
+  if (t_since_s <= 0.0) return start_;
+  if (t_since_s >= duration_s_) return rest_;
+  const double tau = t_since_s / duration_s_;
+  const auto& c = coeff_;
+  TrajectorySample s;
+  s.p_WD_m = c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * c[4])));
+  s.v_WD_mps = (c[1] + tau * (2.0 * c[2] + tau * (3.0 * c[3] + tau * 4.0 * c[4]))) / duration_s_;
+  s.a_WD_mps2 = (2.0 * c[2] + tau * (6.0 * c[3] + tau * 12.0 * c[4])) / (duration_s_ * duration_s_);
+  return s;
+}
+
 // ---------------------------------------------------------------- Piecewise
 //
 // Segment trajectories are sampled at the absolute time t (not segment-local).

@@ -3,6 +3,7 @@
 // never throws; construction (and CSV loading, in loader/) may.
 #pragma once
 
+#include <array>
 #include <span>
 #include <vector>
 
@@ -52,6 +53,26 @@ class QuinticTrajectory final : public Trajectory {
   double t0_s_, duration_s_;
   TrajectorySample start_, end_;
   std::array<Vec3, 6> coeff_{};  // in normalised time tau in [0, 1]
+};
+
+// A smooth stop planned inside the loop (noexcept, no allocation): from a
+// moving reference sample to rest. The velocity falls as a cubic smoothstep
+// (peak deceleration 1.5 |v0| / T, for a0 = 0); T is the shortest time that
+// keeps that within decel_mps2, and at least min_duration_s. The rest point
+// lies v0 T / 2 + a0 T^2 / 12 from the start (a quartic: the quintic with
+// zero end velocity and acceleration whose t^5 term vanishes).
+class StopProfile {
+ public:
+  void plan(const TrajectorySample& from, double decel_mps2, double min_duration_s) noexcept;
+  // t_since_s: time since plan(); rest at the stop point after duration_s().
+  [[nodiscard]] TrajectorySample sample(double t_since_s) const noexcept;
+  [[nodiscard]] double duration_s() const noexcept { return duration_s_; }
+  [[nodiscard]] const Vec3& rest_point_m() const noexcept { return rest_.p_WD_m; }
+
+ private:
+  double duration_s_ = 0.0;
+  TrajectorySample start_{}, rest_{};
+  std::array<Vec3, 5> coeff_{};  // in normalised time tau in [0, 1]
 };
 
 // Piecewise: segments[k] is active from its start time until the next

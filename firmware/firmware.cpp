@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "control/kinematics.hpp"
+#include "hal/clock.hpp"
 
 namespace cdpr {
 
@@ -82,6 +83,7 @@ void Firmware::send_torques(const Vec4& torque_Nm) noexcept {
     const WinchDrive& d = drives_[static_cast<std::size_t>(i)];
     send(d.bus(), d.torque_frame(torque_Nm(i)));
   }
+  telemetry_.rx_to_tx_us = 1e-3 * static_cast<double>(monotonic_now_ns() - rx_done_ns_);
 }
 
 Vec4 Firmware::torques_for(const Vec4& tension_N) const noexcept {
@@ -214,7 +216,9 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
   }
   telemetry_.t_s = 1e-9 * static_cast<double>(now_ns - t0_ns_);
   telemetry_.overran = overran;
+  telemetry_.rx_to_tx_us = -1.0;
   receive_all(now_ns);
+  rx_done_ns_ = monotonic_now_ns();
   const double in_state_s = 1e-9 * static_cast<double>(now_ns - state_since_ns_);
 
   if (state_ != FirmwareState::kFault && state_ != FirmwareState::kStopped) {
@@ -310,11 +314,11 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
       if (!check_drives(now_ns)) break;
       cycle_.read(encoders());
       TrajectorySample ref;
+      telemetry_.tracking_t_s = 1e-9 * static_cast<double>(now_ns - tracking_start_ns_);
       if (state_ == FirmwareState::kTracking) {
-        telemetry_.tracking_t_s = 1e-9 * static_cast<double>(now_ns - tracking_start_ns_);
         ref = trajectory_.sample(telemetry_.tracking_t_s);
       } else {
-        ref = hold_reference_;
+        ref = stop_.sample(in_state_s);
       }
       if (settings_.compensate_sample_age) {
         double age_s = 0.0;
@@ -330,10 +334,10 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
       send_torques(cycle_.motor_torque_Nm());
       if (state_ == FirmwareState::kTracking &&
           (stop_requested_ || telemetry_.tracking_t_s + 0.5 * dt_s_ >= settings_.tracking_duration_s)) {
-        hold_reference_ = TrajectorySample{};
-        hold_reference_.p_WD_m = ref.p_WD_m;
+        stop_.plan(ref, settings_.stop_decel_mps2, settings_.stop_min_s);
         enter(FirmwareState::kHolding, now_ns);
-      } else if (state_ == FirmwareState::kHolding && in_state_s + 0.5 * dt_s_ >= settings_.hold_s) {
+      } else if (state_ == FirmwareState::kHolding &&
+                 in_state_s + 0.5 * dt_s_ >= stop_.duration_s() + settings_.hold_s) {
         enter(FirmwareState::kStopped, now_ns);
       }
       break;

@@ -18,8 +18,9 @@
 //               and a small tension step on each cable in turn must shorten
 //               that cable (direction sign check). The grab lifts off.
 //   TRACKING    the control law follows the reference.
-//   HOLDING     the law holds the last reference point (trajectory done, or
-//               a stop was requested: SIGINT/SIGTERM).
+//   HOLDING     the reference comes smoothly to rest from where it was
+//               (trajectory done, or a stop was requested: SIGINT/SIGTERM),
+//               and the law holds that point.
 //   STOPPED     drives set idle after holding; the run is over.
 //   FAULT       a fault was detected (reason and drive recorded); every drive
 //               gets an Estop. (Reactions that suit a suspended load, such as
@@ -76,7 +77,11 @@ struct FirmwareSettings {
   ControllerKind controller = ControllerKind::kDoNftsmc;
   CycleSettings cycle{};
   double tracking_duration_s = 20.0;  // TRACKING time before HOLDING
-  double hold_s = 1.0;                // HOLDING time before STOPPED
+  double hold_s = 1.0;                // HOLDING time at rest before STOPPED
+  // Entering HOLDING from a moving reference: a smooth stop (StopProfile)
+  // with at most this deceleration, taking at least stop_min_s.
+  double stop_decel_mps2 = 5.0;
+  double stop_min_s = 0.2;
   double boot_timeout_s = 3.0;
   double arming_timeout_s = 1.0;
   double pretension_s = 1.0;  // ramp time to the holding tensions
@@ -94,12 +99,16 @@ struct FirmwareSettings {
 // One period of the firmware's own view (what it logs on a real bus).
 struct FirmwareTelemetry {
   double t_s = 0.0;            // since the first step
-  double tracking_t_s = -1.0;  // trajectory time, < 0 before TRACKING
+  double tracking_t_s = -1.0;  // since TRACKING entry (also in HOLDING), < 0 before TRACKING
   FirmwareState state = FirmwareState::kBoot;
   FirmwareFault fault = FirmwareFault::kNone;
   CycleTelemetry cycle{};  // valid in PRETENSION.. (after homing)
   Vec4 torque_cmd_Nm = Vec4::Zero();
   bool overran = false;
+  // Receive-to-send latency of this period on the real monotonic clock: from
+  // the end of draining the feedback frames to the last torque frame handed
+  // to the bus. < 0 in periods that sent no torques.
+  double rx_to_tx_us = -1.0;
 };
 
 struct FirmwareCounters {
@@ -164,11 +173,12 @@ class Firmware {
   int consecutive_overruns_ = 0;
   int closed_loop_requests_ = 0;
   Vec4 holding_tension_N_ = Vec4::Zero();
-  int direction_cable_ = 0;  // PRETENSION direction check: cable under test
+  std::int64_t rx_done_ns_ = 0;  // real monotonic time at the end of receive_all()
+  int direction_cable_ = 0;      // PRETENSION direction check: cable under test
   bool direction_stepping_ = false;
   std::int64_t direction_since_ns_ = 0;
   double direction_length_before_m_ = 0.0;
-  TrajectorySample hold_reference_{};
+  StopProfile stop_{};  // HOLDING's reference
   FirmwareTelemetry telemetry_{};
   FirmwareCounters counters_{};
 };

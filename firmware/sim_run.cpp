@@ -45,7 +45,8 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
   FirmwareSimResult res;
   if (opt.keep_log) res.log.reserve(tracking_steps);
   MetricsAccumulator acc(opt.settle_s, dt_s, tracking_steps);
-  std::vector<double> wake_us, period_us;
+  std::vector<double> wake_us, period_us, rx_to_tx_us;
+  rx_to_tx_us.reserve(static_cast<std::size_t>(max_steps));
   if (opt.realtime) {
     wake_us.reserve(static_cast<std::size_t>(max_steps));
     period_us.reserve(static_cast<std::size_t>(max_steps));
@@ -56,26 +57,55 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
   bool overran = false;
 
   if (opt.on_loop_begin) opt.on_loop_begin(opt.hook_context);
+  std::int64_t slot = 0;  // the schedule: period `slot` starts at t0 + slot * dt
   for (long k = 0; k < max_steps && !fw.finished(); ++k) {
-    const std::int64_t deadline_ns = t0_ns + k * dt_ns;
+    std::int64_t deadline_ns = t0_ns + slot * dt_ns;
     clock.sleep_until(deadline_ns);
     const std::int64_t woke_ns = clock.now_ns();
+    const double wake_latency_us = 1e-3 * static_cast<double>(woke_ns - deadline_ns);
+    std::int64_t missed = 0;
     if (opt.realtime) {
-      wake_us.push_back(1e-3 * static_cast<double>(woke_ns - deadline_ns));
+      wake_us.push_back(wake_latency_us);
       if (k > 0) period_us.push_back(1e-3 * static_cast<double>(woke_ns - last_wake_ns));
-      overran = woke_ns - deadline_ns > dt_ns;
-      if (overran) ++res.timing.overruns;
+      // Woke more than a period late: the deadlines that already passed are
+      // skipped and counted as overruns (as cyclictest does), not run back
+      // to back; the rig's plant advances over the skipped time.
+      missed = (woke_ns - deadline_ns) / dt_ns;
+      overran = missed > 0;
+      res.timing.overruns += static_cast<long>(missed);
+      slot += missed;
+      deadline_ns += missed * dt_ns;
     }
+    ++slot;
     last_wake_ns = woke_ns;
 
     const PlantTruth before = rig.truth();
-    rig.step(deadline_ns, dt_s);
+    rig.step(deadline_ns, dt_s * static_cast<double>(1 + missed));
     // The firmware runs half a period after the rig: the drives' cyclic
     // encoder frames of this period are on the wire by then.
     clock.sleep_until(deadline_ns + dt_ns / 2);
     const FirmwareState prev = fw.state();
-    fw.step(clock.now_ns(), overran);
+    const std::int64_t fw_now_ns = clock.now_ns();
+    if (opt.stop_request_s >= 0.0 && fw_now_ns - t0_ns >= static_cast<std::int64_t>(opt.stop_request_s * 1e9))
+      fw.request_stop();
+    fw.step(fw_now_ns, overran);
     const FirmwareTelemetry& tm = fw.telemetry();
+    if (tm.rx_to_tx_us >= 0.0) rx_to_tx_us.push_back(tm.rx_to_tx_us);
+    const PlantTruth after = rig.truth();
+    // The firmware stepped half-way through the rig's step: compare what it
+    // used with the true state at that instant.
+    const Vec3 p_mid = 0.5 * (before.p_WG_m + after.p_WG_m), v_mid = 0.5 * (before.v_WG_mps + after.v_WG_mps);
+    const Vec3 d_true_N =
+        lumped_disturbance_N(cfg.model, before.p_WG_m, before.v_WG_mps, after.v_WG_mps, tm.cycle.tension_cmd_N, dt_s);
+    if (opt.log_sink != nullptr) {
+      SimLogRow row;
+      row.fw = make_firmware_log_row(tm, static_cast<std::uint64_t>(k), fw_now_ns, wake_latency_us);
+      row.truth.p_WG_m = {p_mid.x(), p_mid.y(), p_mid.z()};
+      row.truth.v_WG_mps = {v_mid.x(), v_mid.y(), v_mid.z()};
+      row.truth.d_true_N = {d_true_N.x(), d_true_N.y(), d_true_N.z()};
+      row.truth.held = rig.held();
+      if (!opt.log_sink(opt.log_context, row)) ++res.log_rows_dropped;
+    }
 
     if (fw.state() == FirmwareState::kTracking && prev != FirmwareState::kTracking) {
       res.boot_to_tracking_s = tm.t_s;
@@ -84,13 +114,7 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
     }
     if (tracking_seen && (prev == FirmwareState::kTracking || prev == FirmwareState::kHolding) &&
         tm.tracking_t_s >= 0.0) {
-      const PlantTruth after = rig.truth();
       const TrajectorySample& ref = tm.cycle.reference;
-      const Vec3 d_true_N =
-          lumped_disturbance_N(cfg.model, before.p_WG_m, before.v_WG_mps, after.v_WG_mps, tm.cycle.tension_cmd_N, dt_s);
-      // The firmware stepped half-way through the rig's step: compare the
-      // reference it used with the true state at that instant.
-      const Vec3 p_mid = 0.5 * (before.p_WG_m + after.p_WG_m), v_mid = 0.5 * (before.v_WG_mps + after.v_WG_mps);
       if (prev == FirmwareState::kTracking) {
         acc.add(tm.tracking_t_s, p_mid - ref.p_WD_m, v_mid - ref.v_WD_mps, ref.v_WD_mps, tm.cycle.tension_cmd_N,
                 tm.cycle.tension_feasible,
@@ -123,14 +147,9 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
   res.fault = fw.fault();
   res.fault_drive = fw.fault_drive();
   res.counters = fw.counters();
-  if (opt.realtime) {
-    res.timing.wakeup_latency_us_p50 = percentile(wake_us, 0.5);
-    res.timing.wakeup_latency_us_p99 = percentile(wake_us, 0.99);
-    res.timing.wakeup_latency_us_max = wake_us.empty() ? 0 : *std::max_element(wake_us.begin(), wake_us.end());
-    res.timing.period_us_p50 = percentile(period_us, 0.5);
-    res.timing.period_us_p99 = percentile(period_us, 0.99);
-    res.timing.period_us_max = period_us.empty() ? 0 : *std::max_element(period_us.begin(), period_us.end());
-  }
+  res.timing.wakeup_latency_us = latency_stats(wake_us);
+  res.timing.period_us = latency_stats(period_us);
+  res.timing.rx_to_tx_us = latency_stats(rx_to_tx_us);
   for (std::size_t b = 0; b < wires.size(); ++b) {
     BusReport r;
     r.name = cfg.can.buses[b].name;

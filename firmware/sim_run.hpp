@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "firmware/firmware.hpp"
+#include "firmware/firmware_log.hpp"
+#include "firmware/loop_timing.hpp"
 #include "sim/metrics.hpp"
 #include "sim/odrive_rig.hpp"
 #include "sim/runner.hpp"
@@ -22,9 +24,15 @@ struct FirmwareSimOptions {
   FirmwareSettings firmware{};
   RigFaults faults{};
   bool realtime = false;  // pace by CLOCK_MONOTONIC instead of a virtual clock
-  bool keep_log = true;
-  double settle_s = 5.0;     // steady-state metrics from this trajectory time
-  double max_run_s = 600.0;  // safety cap on the whole run (boot included)
+  bool keep_log = true;   // keep the TRACKING/HOLDING rows in FirmwareSimResult::log
+  // Called once per period, BOOT to the end, with the firmware's row and the
+  // true state (winchctl --log: a TelemetryLog ring). Returns false when the
+  // row was dropped (counted in FirmwareSimResult::log_rows_dropped).
+  bool (*log_sink)(void*, const SimLogRow&) = nullptr;
+  void* log_context = nullptr;
+  double settle_s = 5.0;         // steady-state metrics from this trajectory time
+  double max_run_s = 600.0;      // safety cap on the whole run (boot included)
+  double stop_request_s = -1.0;  // >= 0: request a stop (as SIGINT does) at this time since power-up
   // The simulated hardware's own config, where it differs from what the
   // firmware is told (wrong direction signs, drum radius...). nullptr: the same.
   const RigConfig* rig_config = nullptr;
@@ -35,12 +43,6 @@ struct FirmwareSimOptions {
   void* hook_context = nullptr;
 };
 
-struct LoopTiming {
-  double wakeup_latency_us_p50 = 0, wakeup_latency_us_p99 = 0, wakeup_latency_us_max = 0;
-  double period_us_p50 = 0, period_us_p99 = 0, period_us_max = 0;
-  long overruns = 0;
-};
-
 struct BusReport {
   std::string name;
   std::int64_t bitrate_bps = 0;
@@ -49,8 +51,9 @@ struct BusReport {
 };
 
 struct FirmwareSimResult {
-  Metrics metrics;          // over TRACKING, t = trajectory time (as winchsim run)
-  std::vector<LogRow> log;  // TRACKING and HOLDING periods
+  Metrics metrics;                     // over TRACKING, t = trajectory time (as winchsim run)
+  std::vector<LogRow> log;             // TRACKING and HOLDING periods (keep_log)
+  std::uint64_t log_rows_dropped = 0;  // log_sink returned false
   FirmwareState final_state = FirmwareState::kBoot;
   FirmwareFault fault = FirmwareFault::kNone;
   int fault_drive = -1;

@@ -1,8 +1,9 @@
 // winchctl: the cable-robot firmware.
-//   winchctl --config config/paper.yaml --sim --scenario paper-smooth --metrics out.json
-//   winchctl --config config/paper.yaml --can can0,can1 --scenario hold   (real drives)
+//   winchctl --config config/paper.yaml --sim --scenario paper --metrics out.json --plots out/
+//   winchctl --config config/paper.yaml --can can0,can1 --scenario hold --log fw.csv   (real drives)
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -10,13 +11,17 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "firmware/bus_budget.hpp"
+#include "firmware/firmware_log.hpp"
 #include "firmware/realtime.hpp"
 #include "firmware/sim_run.hpp"
+#include "firmware/telemetry_log.hpp"
 #include "hal/clock.hpp"
 #include "hal/socketcan_bus.hpp"
 #include "loader/config.hpp"
+#include "sim/plots.hpp"
 #include "sim/scenario.hpp"
 
 namespace fs = std::filesystem;
@@ -35,10 +40,48 @@ std::vector<std::string> split_commas(const std::string& s) {
   return out;
 }
 
+// Rows the telemetry ring holds: 32 s at 1 kHz before a stalled writer
+// drops any (allocated and locked at start-up).
+constexpr std::size_t kLogRingRows = std::size_t{1} << 15;
+
+template <typename Row>
+bool push_row(void* log, const Row& row) {
+  return static_cast<TelemetryLog<Row>*>(log)->push(row);
+}
+// On a virtual clock the loop may wait for the writer: nothing is real time.
+template <typename Row>
+bool push_row_waiting(void* log, const Row& row) {
+  return static_cast<TelemetryLog<Row>*>(log)->push_wait(row);
+}
+
+nlohmann::json stats_json(const LatencyStats& s) {
+  return {{"p50", s.p50}, {"p99", s.p99}, {"max", s.max}, {"samples", s.samples}};
+}
+
+nlohmann::json log_json(const std::string& path, const TelemetryLogStats& s) {
+  return {{"path", path},
+          {"rows_written", s.rows_written},
+          {"rows_dropped", s.rows_dropped},
+          {"write_failed", s.write_failed}};
+}
+
+struct Outputs {
+  std::string metrics_path, log_path, plots_dir;
+  // The log to write: --log, else <plots>/log.csv when plotting.
+  [[nodiscard]] std::string main_log() const {
+    if (!log_path.empty() || plots_dir.empty()) return log_path;
+    return (fs::path(plots_dir) / "log.csv").string();
+  }
+};
+
+void make_parent_dirs(const std::string& path) {
+  if (!path.empty() && fs::path(path).has_parent_path()) fs::create_directories(fs::path(path).parent_path());
+}
+
 // The firmware on real drives: SocketCAN, the monotonic clock, absolute
 // deadlines. Returns the process exit code.
 int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings& fs, const std::string& ifaces_arg,
-               const RealtimeRequest& rt, const std::string& metrics_path);
+               const RealtimeRequest& rt, const Outputs& out);
 
 nlohmann::json sim_json(const FirmwareSimResult& r, bool realtime) {
   nlohmann::json j = metrics_to_json(r.metrics);
@@ -50,14 +93,13 @@ nlohmann::json sim_json(const FirmwareSimResult& r, bool realtime) {
   j["frames_unclaimed"] = r.counters.frames_unclaimed;
   j["frames_rejected"] = r.counters.frames_rejected;
   j["send_failures"] = r.counters.send_failures;
+  j["periods"] = r.counters.steps;
   j["overruns"] = r.timing.overruns;
   if (realtime) {
-    j["wakeup_latency_us"] = {{"p50", r.timing.wakeup_latency_us_p50},
-                              {"p99", r.timing.wakeup_latency_us_p99},
-                              {"max", r.timing.wakeup_latency_us_max}};
-    j["period_us"] = {
-        {"p50", r.timing.period_us_p50}, {"p99", r.timing.period_us_p99}, {"max", r.timing.period_us_max}};
+    j["wakeup_latency_us"] = stats_json(r.timing.wakeup_latency_us);
+    j["period_us"] = stats_json(r.timing.period_us);
   }
+  j["rx_to_tx_us"] = stats_json(r.timing.rx_to_tx_us);
   nlohmann::json buses = nlohmann::json::array();
   for (const BusReport& b : r.buses) {
     buses.push_back({{"name", b.name},
@@ -77,7 +119,8 @@ nlohmann::json sim_json(const FirmwareSimResult& r, bool realtime) {
 int main(int argc, char** argv) {
   CLI::App app{"winchctl: cable-robot firmware (ODrive winches over CAN)"};
   std::string config_path = "config/paper.yaml", gains_path, scenario_name = "paper-smooth",
-              controller_str = "do-nftsmc", plant_str = "ideal", metrics_path, log_path, can_ifaces;
+              controller_str = "do-nftsmc", plant_str = "ideal", can_ifaces, trajectory_csv;
+  Outputs out;
   double rate_hz = 0.0, duration_s = 20.0;
   bool sim = false, realtime = false;
   RealtimeRequest rt;
@@ -87,17 +130,25 @@ int main(int argc, char** argv) {
   app.add_option("--can", can_ifaces, "CAN interfaces for the config's buses, in order: IFACE[,IFACE]");
   app.add_flag("--realtime", realtime, "with --sim: pace the run by the real monotonic clock");
   app.add_option("--scenario", scenario_name, "paper-smooth | hold | paper (--sim only)");
+  CLI::Option* traj_opt =
+      app.add_option("--trajectory", trajectory_csv,
+                     "CSV waypoints t_s,x_m,y_m,z_m instead of a scenario (validated; on a rig it must start at home)")
+          ->check(CLI::ExistingFile);
   app.add_option("--controller", controller_str, "do-nftsmc | paper | ftsmc | nftsmc | pd")
       ->check(CLI::IsMember({"do-nftsmc", "paper", "ftsmc", "nftsmc", "pd"}));
   app.add_option("--plant", plant_str, "with --sim: ideal | winch")->check(CLI::IsMember({"ideal", "winch"}));
   app.add_option("--rate", rate_hz, "control rate, Hz (default: 1000 with two buses, 500 with one)")
       ->check(CLI::PositiveNumber);
-  app.add_option("--duration", duration_s, "tracking time, s")->check(CLI::PositiveNumber);
+  CLI::Option* duration_opt = app.add_option("--duration", duration_s, "tracking time, s (--trajectory: its length)")
+                                  ->check(CLI::PositiveNumber);
   app.add_option("--rt-priority", rt.fifo_priority, "SCHED_FIFO priority 1..99 (0: default scheduler)")
       ->check(CLI::Range(0, 99));
   app.add_option("--cpu", rt.cpu, "pin the loop to this CPU");
-  app.add_option("--metrics", metrics_path, "write metrics JSON here");
-  app.add_option("--log", log_path, "write the per-period CSV log here");
+  app.add_option("--metrics", out.metrics_path, "write metrics JSON here");
+  app.add_option("--log", out.log_path,
+                 "per-period CSV log (every period; --sim: with the true state; --can: what the firmware knows)");
+  app.add_option("--plots", out.plots_dir,
+                 "write PNG plots, the log and metrics.json into this folder (--sim: runs ftsmc too, for Fig. 4)");
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -122,24 +173,39 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "winchctl: give exactly one of --sim and --can IFACE[,IFACE]\n");
       return 2;
     }
+    const bool from_csv = traj_opt->count() > 0;
+    if (from_csv && !duration_opt->count()) duration_s = -1.0;  // set from the trajectory below
     if (!sim) {
-      if (scenario_name != "paper-smooth" && scenario_name != "hold") {
+      if (!from_csv && scenario_name != "paper-smooth" && scenario_name != "hold") {
         std::fprintf(stderr, "winchctl: scenario '%s' is not allowed on a real rig (paper-smooth, hold)\n",
                      scenario_name.c_str());
         return 2;
       }
-      const Scenario sc = make_scenario(scenario_name, cfg.model);
+      const Scenario sc = make_scenario(scenario_name, cfg.model, trajectory_csv);
+      // The firmware takes the grab to be at home at power-up: a path that
+      // starts elsewhere would begin with a jump.
+      const Vec3 start_m = sc.trajectory->sample(0.0).p_WD_m;
+      if ((start_m - cfg.model.p_WHome).norm() > 1e-3) {
+        std::fprintf(stderr,
+                     "winchctl: %s: the trajectory starts at (%.4f, %.4f, %.4f) m, not at the configured home "
+                     "rig.home_m (%.4f, %.4f, %.4f) m\n",
+                     from_csv ? trajectory_csv.c_str() : scenario_name.c_str(), start_m.x(), start_m.y(), start_m.z(),
+                     cfg.model.p_WHome.x(), cfg.model.p_WHome.y(), cfg.model.p_WHome.z());
+        return 2;
+      }
+      if (duration_s < 0) duration_s = sc.trajectory->end_time_s();
       FirmwareSettings fs;
       if (!parse_controller_name(controller_str, fs.controller)) return 2;
       fs.rate_hz = rate;
       fs.tracking_duration_s = duration_s;
-      return run_on_can(cfg, sc, fs, can_ifaces, rt, metrics_path);
+      return run_on_can(cfg, sc, fs, can_ifaces, rt, out);
     }
-    if (scenario_name != "paper-smooth" && scenario_name != "hold" && scenario_name != "paper") {
+    if (!from_csv && scenario_name != "paper-smooth" && scenario_name != "hold" && scenario_name != "paper") {
       std::fprintf(stderr, "winchctl: unknown scenario '%s'\n", scenario_name.c_str());
       return 2;
     }
-    const Scenario sc = make_scenario(scenario_name, cfg.model);
+    const Scenario sc = make_scenario(scenario_name, cfg.model, trajectory_csv);
+    if (duration_s < 0) duration_s = sc.trajectory->end_time_s();
     FirmwareSimOptions opt;
     if (!parse_plant_name(plant_str, opt.plant) || !parse_controller_name(controller_str, opt.firmware.controller))
       return 2;
@@ -147,8 +213,19 @@ int main(int argc, char** argv) {
     opt.firmware.tracking_duration_s = duration_s;
     opt.realtime = realtime;
     opt.settle_s = sc.settle_s;
-    opt.keep_log = !log_path.empty();
+    opt.keep_log = false;
+    const std::string main_log = out.main_log();
+    std::unique_ptr<TelemetryLog<SimLogRow>> tlog;
+    if (!main_log.empty()) {
+      make_parent_dirs(main_log);
+      tlog = std::make_unique<TelemetryLog<SimLogRow>>(main_log, sim_log_header(), &write_sim_log_row, kLogRingRows);
+      opt.log_sink = realtime ? &push_row<SimLogRow> : &push_row_waiting<SimLogRow>;
+      opt.log_context = tlog.get();
+    }
+    if (realtime)  // the loop-timing benchmark: the same start-up as on a real rig
+      for (const std::string& w : apply_realtime(rt)) std::fprintf(stderr, "winchctl: warning: %s\n", w.c_str());
     const FirmwareSimResult r = run_firmware_sim(cfg, sc, opt);
+    const TelemetryLogStats log_stats = tlog ? tlog->close() : TelemetryLogStats{};
     const Metrics& m = r.metrics;
     std::printf("winchctl --sim: scenario %s, controller %s, plant %s, %.0f Hz\n", sc.name.c_str(),
                 m.controller.c_str(), m.plant.c_str(), m.rate_hz);
@@ -165,10 +242,37 @@ int main(int argc, char** argv) {
                   100.0 * b.load_measured, static_cast<unsigned long long>(b.firmware_side.tx_frames),
                   static_cast<unsigned long long>(b.firmware_side.tx_dropped));
     if (realtime)
-      std::printf("  wake-up latency us: p50 %.1f p99 %.1f max %.1f, overruns %ld\n", r.timing.wakeup_latency_us_p50,
-                  r.timing.wakeup_latency_us_p99, r.timing.wakeup_latency_us_max, r.timing.overruns);
-    if (!metrics_path.empty()) write_text_file(metrics_path, sim_json(r, realtime).dump(2) + "\n");
-    if (!log_path.empty()) write_log_csv(log_path, r.log);
+      std::printf("  wake-up latency us: p50 %.1f p99 %.1f max %.1f, overruns %ld\n", r.timing.wakeup_latency_us.p50,
+                  r.timing.wakeup_latency_us.p99, r.timing.wakeup_latency_us.max, r.timing.overruns);
+    std::printf("  receive-to-send us: p50 %.1f p99 %.1f max %.1f\n", r.timing.rx_to_tx_us.p50,
+                r.timing.rx_to_tx_us.p99, r.timing.rx_to_tx_us.max);
+    nlohmann::json j = sim_json(r, realtime);
+    if (tlog) {
+      j["log"] = log_json(main_log, log_stats);
+      std::printf("  log: %s (%llu rows, %llu dropped)\n", main_log.c_str(),
+                  static_cast<unsigned long long>(log_stats.rows_written),
+                  static_cast<unsigned long long>(log_stats.rows_dropped));
+    }
+    if (!out.metrics_path.empty()) write_text_file(out.metrics_path, j.dump(2) + "\n");
+    if (!out.plots_dir.empty()) {
+      const std::string metrics_file = (fs::path(out.plots_dir) / "metrics.json").string();
+      write_text_file(metrics_file, j.dump(2) + "\n");
+      std::string compare_args;
+      if (opt.firmware.controller != ControllerKind::kFtsmc) {
+        // The paper's Fig. 4 compares against FTSMC: the same run with it.
+        const std::string ftsmc_log = (fs::path(out.plots_dir) / "ftsmc_log.csv").string();
+        FirmwareSimOptions o2 = opt;
+        o2.firmware.controller = ControllerKind::kFtsmc;
+        TelemetryLog<SimLogRow> flog(ftsmc_log, sim_log_header(), &write_sim_log_row, kLogRingRows);
+        o2.log_sink = &push_row_waiting<SimLogRow>;
+        o2.log_context = &flog;
+        o2.realtime = false;
+        (void)run_firmware_sim(cfg, sc, o2);
+        (void)flog.close();
+        compare_args = " --compare " + shell_quote(ftsmc_log) + " --compare-label ftsmc";
+      }
+      if (!run_plot_script(main_log, out.plots_dir, metrics_file, m.controller, compare_args)) return 1;
+    }
     return r.final_state == FirmwareState::kStopped ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "winchctl: %s\n", e.what());
@@ -179,7 +283,7 @@ int main(int argc, char** argv) {
 namespace {
 
 int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings& fs, const std::string& ifaces_arg,
-               const RealtimeRequest& rt, const std::string& metrics_path) {
+               const RealtimeRequest& rt, const Outputs& out) {
   const std::vector<std::string> ifaces = split_commas(ifaces_arg);
   if (ifaces.empty() || ifaces.size() > cfg.can.buses.size()) {
     std::fprintf(stderr, "winchctl: --can needs 1..%zu interfaces for the config's buses\n", cfg.can.buses.size());
@@ -198,10 +302,13 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
     return 2;
   }
   std::vector<std::unique_ptr<SocketCanBus>> sockets;
+  std::vector<std::int64_t> iface_bitrate_bps(ifaces.size(), 0);
   for (std::size_t i = 0; i < ifaces.size(); ++i) {
     std::vector<std::uint8_t> nodes;
     for (const DriveConfig& d : cfg.can.drives)
       if (iface_of_bus[d.bus] == i) nodes.push_back(d.node_id);
+    for (std::size_t b = 0; b < cfg.can.buses.size(); ++b)
+      if (iface_of_bus[b] == i && iface_bitrate_bps[i] == 0) iface_bitrate_bps[i] = cfg.can.buses[b].bitrate_bps;
     SocketCanOptions o;
     o.filters = odrive_node_filters(nodes);
     sockets.push_back(std::make_unique<SocketCanBus>(ifaces[i], o));
@@ -209,61 +316,130 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   std::vector<CanBus*> buses;
   for (std::size_t b = 0; b < cfg.can.buses.size(); ++b) buses.push_back(sockets[iface_of_bus[b]].get());
   Firmware fw(cfg, buses, *sc.trajectory, fs);
+  const std::string main_log = out.main_log();
+  std::unique_ptr<TelemetryLog<FirmwareLogRow>> tlog;
+  if (!main_log.empty()) {
+    make_parent_dirs(main_log);
+    tlog = std::make_unique<TelemetryLog<FirmwareLogRow>>(main_log, firmware_log_header(), &write_firmware_log_row,
+                                                          kLogRingRows);
+  }
+  MonotonicClock clock;
+  const std::int64_t dt_ns = static_cast<std::int64_t>(std::llround(1e9 / fs.rate_hz));
+  // Preallocated: the loop below allocates nothing (the samples stop at capacity).
+  const std::size_t max_samples = static_cast<std::size_t>((fs.tracking_duration_s + 120.0) * fs.rate_hz);
+  std::vector<double> wake_us, period_us, rx_to_tx_us;
+  wake_us.reserve(max_samples);
+  period_us.reserve(max_samples);
+  rx_to_tx_us.reserve(max_samples);
+  // State changes are printed by a console thread, not by the loop (no
+  // stdout in the loop): the loop publishes state and fault in one atomic.
+  auto pack = [](FirmwareState st, FirmwareFault f) {
+    return static_cast<std::uint32_t>(st) | static_cast<std::uint32_t>(f) << 8;
+  };
+  std::atomic<std::uint32_t> published{pack(fw.state(), fw.fault())};
+  std::atomic<bool> loop_done{false};
+  std::thread console([&published, &loop_done] {
+    std::uint32_t shown = 0xFFFFFFFFu;
+    for (bool last_round = false; !last_round;) {
+      last_round = loop_done.load(std::memory_order_acquire);
+      const std::uint32_t v = published.load(std::memory_order_acquire);
+      if (v != shown) {
+        shown = v;
+        const auto st = static_cast<FirmwareState>(v & 0xFFu);
+        const auto f = static_cast<FirmwareFault>(v >> 8);
+        std::printf("state %s%s%s\n", std::string(firmware_state_name(st)).c_str(),
+                    st == FirmwareState::kFault ? " fault " : "",
+                    st == FirmwareState::kFault ? std::string(firmware_fault_name(f)).c_str() : "");
+        std::fflush(stdout);
+      }
+      if (!last_round) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+
+  // After the helper threads exist: SCHED_FIFO and the affinity apply to
+  // this (the loop's) thread only; the writer and the console stay ordinary.
   for (const std::string& w : apply_realtime(rt)) std::fprintf(stderr, "winchctl: warning: %s\n", w.c_str());
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
-  MonotonicClock clock;
-  const std::int64_t dt_ns = static_cast<std::int64_t>(std::llround(1e9 / fs.rate_hz));
-  std::vector<double> wake_us;
-  wake_us.reserve(static_cast<std::size_t>((fs.tracking_duration_s + 60.0) * fs.rate_hz));
   long overruns = 0;
-  std::int64_t deadline = clock.now_ns() + dt_ns;
-  FirmwareState last = fw.state();
-  std::printf("state %s\n", std::string(firmware_state_name(last)).c_str());
+  std::uint64_t k = 0;
+  const std::int64_t start_ns = clock.now_ns();
+  std::int64_t deadline = start_ns + dt_ns, last_wake = 0;
   while (!fw.finished()) {
     clock.sleep_until(deadline);
     const std::int64_t now = clock.now_ns();
-    const bool overran = now - deadline > dt_ns;
-    if (overran) ++overruns;
-    if (wake_us.size() < wake_us.capacity()) wake_us.push_back(1e-3 * static_cast<double>(now - deadline));
+    const double wake_latency_us = 1e-3 * static_cast<double>(now - deadline);
+    // Woke more than a period late: skip the deadlines that already passed
+    // (counted as overruns) instead of running them back to back, which
+    // would only burst stale torque frames onto the bus.
+    const std::int64_t missed = (now - deadline) / dt_ns;
+    const bool overran = missed > 0;
+    overruns += static_cast<long>(missed);
+    deadline += missed * dt_ns;
+    if (wake_us.size() < wake_us.capacity()) wake_us.push_back(wake_latency_us);
+    if (last_wake != 0 && period_us.size() < period_us.capacity())
+      period_us.push_back(1e-3 * static_cast<double>(now - last_wake));
+    last_wake = now;
     if (g_stop) fw.request_stop();
     fw.step(now, overran);
-    if (fw.state() != last) {
-      last = fw.state();
-      std::printf("state %s%s%s\n", std::string(firmware_state_name(last)).c_str(),
-                  last == FirmwareState::kFault ? " fault " : "",
-                  last == FirmwareState::kFault ? std::string(firmware_fault_name(fw.fault())).c_str() : "");
-    }
+    const FirmwareTelemetry& tm = fw.telemetry();
+    if (tm.rx_to_tx_us >= 0.0 && rx_to_tx_us.size() < rx_to_tx_us.capacity()) rx_to_tx_us.push_back(tm.rx_to_tx_us);
+    if (tlog) (void)tlog->push(make_firmware_log_row(tm, k, now, wake_latency_us));  // a drop is counted
+    ++k;
+    published.store(pack(fw.state(), fw.fault()), std::memory_order_release);
     deadline += dt_ns;
-    if (clock.now_ns() > deadline + 100 * dt_ns) deadline = clock.now_ns() + dt_ns;  // far behind: re-phase
   }
-  std::sort(wake_us.begin(), wake_us.end());
-  auto q = [&wake_us](double p) {
-    return wake_us.empty() ? 0.0 : wake_us[static_cast<std::size_t>(p * static_cast<double>(wake_us.size() - 1))];
-  };
+  loop_done.store(true, std::memory_order_release);
+  console.join();
+  const double elapsed_s = 1e-9 * static_cast<double>(clock.now_ns() - start_ns);
+  const TelemetryLogStats log_stats = tlog ? tlog->close() : TelemetryLogStats{};
+  const FirmwareCounters& fc = fw.counters();
   nlohmann::json j;
   j["final_state"] = std::string(firmware_state_name(fw.state()));
   j["fault"] = std::string(firmware_fault_name(fw.fault()));
   j["fault_drive"] = fw.fault_drive();
+  j["scenario"] = sc.name;
+  j["controller"] = std::string(controller_name(fs.controller));
   j["rate_hz"] = fs.rate_hz;
-  j["wakeup_latency_us"] = {{"p50", q(0.5)}, {"p99", q(0.99)}, {"max", wake_us.empty() ? 0.0 : wake_us.back()}};
+  j["duration_s"] = fs.tracking_duration_s;
+  j["periods"] = k;
+  j["wakeup_latency_us"] = stats_json(latency_stats(wake_us));
+  j["period_us"] = stats_json(latency_stats(period_us));
+  j["rx_to_tx_us"] = stats_json(latency_stats(rx_to_tx_us));
   j["overruns"] = overruns;
+  j["frames_rx"] = fc.frames_rx;
+  j["frames_unclaimed"] = fc.frames_unclaimed;
+  j["frames_rejected"] = fc.frames_rejected;
+  j["send_failures"] = fc.send_failures;
+  if (tlog) j["log"] = log_json(main_log, log_stats);
   nlohmann::json jb = nlohmann::json::array();
   for (std::size_t i = 0; i < sockets.size(); ++i) {
     const BusCounters& c = sockets[i]->counters();
+    const double load =
+        elapsed_s > 0 && iface_bitrate_bps[i] > 0
+            ? static_cast<double>(c.tx_bits + c.rx_bits) / (static_cast<double>(iface_bitrate_bps[i]) * elapsed_s)
+            : 0.0;
     jb.push_back({{"name", ifaces[i]},
+                  {"bitrate_bps", iface_bitrate_bps[i]},
+                  {"load_measured", load},
                   {"tx_frames", c.tx_frames},
                   {"tx_dropped", c.tx_dropped},
                   {"tx_errors", c.tx_errors},
                   {"rx_frames", c.rx_frames},
                   {"rx_overflow", c.rx_overflow},
                   {"rx_error_frames", c.rx_error_frames},
-                  {"bus_off_events", c.bus_off_events}});
+                  {"bus_off_events", c.bus_off_events},
+                  {"error_passive_events", c.error_passive_events}});
   }
   j["buses"] = jb;
   std::printf("%s\n", j.dump(2).c_str());
-  if (!metrics_path.empty()) write_text_file(metrics_path, j.dump(2) + "\n");
+  if (!out.metrics_path.empty()) write_text_file(out.metrics_path, j.dump(2) + "\n");
+  if (!out.plots_dir.empty() && !main_log.empty()) {
+    const std::string metrics_file = (fs::path(out.plots_dir) / "metrics.json").string();
+    write_text_file(metrics_file, j.dump(2) + "\n");
+    if (!run_plot_script(main_log, out.plots_dir, metrics_file, std::string(controller_name(fs.controller)))) return 1;
+  }
   return fw.state() == FirmwareState::kStopped ? 0 : 1;
 }
 

@@ -52,6 +52,11 @@ struct BusCounters {
   std::uint64_t bus_off_events = 0;
   std::uint64_t error_passive_events = 0;
   std::uint64_t controller_overflow_events = 0;  // CAN_ERR_CRTL_RX/TX_OVERFLOW
+  // Worst-case wire bits (worst_case_frame_bits) of the frames counted in
+  // tx_frames / rx_frames: bus load = (tx_bits + rx_bits) / (bitrate * time)
+  // for the traffic this end sees.
+  std::uint64_t tx_bits = 0;
+  std::uint64_t rx_bits = 0;
 };
 
 class CanBus {

@@ -5,11 +5,13 @@
 
 namespace cdpr {
 
-std::int64_t MonotonicClock::now_ns() const noexcept {
+std::int64_t monotonic_now_ns() noexcept {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
+
+std::int64_t MonotonicClock::now_ns() const noexcept { return monotonic_now_ns(); }
 
 void MonotonicClock::sleep_until(std::int64_t deadline_ns) noexcept {
   timespec ts{};

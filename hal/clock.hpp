@@ -16,6 +16,9 @@ class Clock {
   virtual void sleep_until(std::int64_t deadline_ns) noexcept = 0;
 };
 
+// CLOCK_MONOTONIC now (vDSO: no system call); shared by every process on the host.
+[[nodiscard]] std::int64_t monotonic_now_ns() noexcept;
+
 class MonotonicClock final : public Clock {
  public:
   [[nodiscard]] std::int64_t now_ns() const noexcept override;

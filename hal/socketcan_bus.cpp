@@ -164,6 +164,7 @@ SendResult SocketCanBus::send(const CanFrame& frame) noexcept {
   for (int i = 0; n == -EINTR && i < kMaxEintrRetries; ++i) n = api_.send(fd_, &k, sizeof k, MSG_DONTWAIT);
   if (n == static_cast<ssize_t>(sizeof k)) {
     ++counters_.tx_frames;
+    counters_.tx_bits += worst_case_frame_bits(frame);
     return SendResult::kQueued;
   }
   switch (n) {
@@ -309,7 +310,10 @@ std::size_t SocketCanBus::drain(std::span<TimedFrame> out) noexcept {
   }
   if (n == 0) return 0;
   const ClockSample s = sample_clocks();
-  for (std::size_t i = 0; i < n; ++i) out[i].rx_time_ns = to_monotonic(out[i].rx_time_ns, s);
+  for (std::size_t i = 0; i < n; ++i) {
+    out[i].rx_time_ns = to_monotonic(out[i].rx_time_ns, s);
+    counters_.rx_bits += worst_case_frame_bits(out[i].frame);
+  }
   counters_.rx_frames += n;
   return n;
 }
@@ -336,6 +340,7 @@ bool SocketCanBus::receive(TimedFrame& out, std::int64_t deadline_ns) noexcept {
     if (r == Read::kData) {
       out.rx_time_ns = to_monotonic(stamp, sample_clocks());
       ++counters_.rx_frames;
+      counters_.rx_bits += worst_case_frame_bits(out.frame);
       return true;
     }
   }

@@ -128,6 +128,7 @@ class VirtualBus::Endpoint final : public CanBus {
     out = rx_.front();
     rx_.pop_front();
     ++counters_.rx_frames;
+    counters_.rx_bits += worst_case_frame_bits(out.frame);
     return true;
   }
 
@@ -237,6 +238,7 @@ void VirtualBus::arbitrate(std::int64_t s_ns) noexcept {
   const TxEntry entry = winner->tx_.at(winner_pos);
   winner->tx_.erase(winner_pos);
   ++winner->counters_.tx_frames;
+  winner->counters_.tx_bits += worst_case_frame_bits(entry.frame);
 
   const std::int64_t t_ns = frame_time_ns(entry.frame);
   const std::int64_t end_ns = s_ns + t_ns;

@@ -23,7 +23,7 @@ ServeResult serve_rig(const RigConfig& cfg, const std::vector<std::string>& ifac
   if (!opt.truth_log.empty()) {
     log = std::fopen(opt.truth_log.c_str(), "w");
     if (log == nullptr) throw std::runtime_error(opt.truth_log + ": cannot open for writing");
-    std::fprintf(log, "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,held\n");
+    std::fprintf(log, "mono_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,held\n");
   }
   MonotonicClock clock;
   const std::int64_t dt_ns = static_cast<std::int64_t>(std::llround(1e9 / opt.rate_hz));
@@ -39,9 +39,9 @@ ServeResult serve_rig(const RigConfig& cfg, const std::vector<std::string>& ifac
     last_ns = now;
     rig.step(now, dt_s > 0.0 ? dt_s : 1.0 / opt.rate_hz);
     ++res.steps;
-    if (log != nullptr && k % 10 == 0) {
+    if (log != nullptr) {  // every rig step; buffered stdio
       const PlantTruth t = rig.truth();
-      std::fprintf(log, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d\n", 1e-9 * static_cast<double>(now), t.p_WG_m.x(),
+      std::fprintf(log, "%.9f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d\n", 1e-9 * static_cast<double>(now), t.p_WG_m.x(),
                    t.p_WG_m.y(), t.p_WG_m.z(), t.v_WG_mps.x(), t.v_WG_mps.y(), t.v_WG_mps.z(), rig.held() ? 1 : 0);
     }
     deadline += dt_ns;

@@ -19,7 +19,7 @@ struct ServeOptions {
   double duration_s = 60.0;  // then exit
   DisturbanceParams disturbance{};
   RigFaults faults{};
-  std::string truth_log;  // CSV of the true state (t_s = CLOCK_MONOTONIC seconds)
+  std::string truth_log;  // CSV of the true state per rig step; mono_s = CLOCK_MONOTONIC seconds
   const std::atomic<bool>* stop = nullptr;
 };
 

@@ -16,13 +16,10 @@
 
 #include "loader/config.hpp"
 #include "sim/compare.hpp"
+#include "sim/plots.hpp"
 #include "sim/runner.hpp"
 #include "sim/scenario.hpp"
 #include "sim/serve.hpp"
-
-#ifndef CDPR_SOURCE_DIR
-#define CDPR_SOURCE_DIR "."
-#endif
 
 namespace fs = std::filesystem;
 using namespace cdpr;
@@ -31,22 +28,6 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop = true; }
-
-std::string plot_script() {
-  if (const char* dir = std::getenv("CDPR_TOOLS_DIR")) return std::string(dir) + "/plot_run.py";
-  return std::string(CDPR_SOURCE_DIR) + "/tools/plot_run.py";
-}
-
-std::string python() {
-  if (const char* p = std::getenv("CDPR_PYTHON")) return p;
-  return fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-}
-
-std::string quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
 
 void print_summary(const Metrics& m) {
   std::printf("scenario %s  controller %s  plant %s  rate %.0f Hz  duration %.1f s  settle %.1f s\n",
@@ -129,7 +110,8 @@ int main(int argc, char** argv) {
   srv->add_option("--scenario", srv_scenario, "whose disturbance acts on the grab");
   srv->add_option("--rate", srv_rate, "rig period rate, Hz")->check(CLI::PositiveNumber);
   srv->add_option("--duration", srv_duration, "exit after this many seconds")->check(CLI::PositiveNumber);
-  srv->add_option("--truth-log", srv_log, "CSV of the true state every 10 periods (t_s: CLOCK_MONOTONIC s)");
+  srv->add_option("--truth-log", srv_log,
+                  "CSV of the true state every rig step (mono_s: CLOCK_MONOTONIC s, as winchctl --log)");
   RigFaults srv_faults;
   srv->add_option("--fault-drop-rate", srv_faults.frame_drop_rate, "lose this fraction of the rig's frames");
   srv->add_option("--fault-latency", srv_faults.extra_latency_s, "delay every frame of the rig, s");
@@ -181,16 +163,9 @@ int main(int argc, char** argv) {
           const RunResult ref = run_closed_loop(cfg, sc, o2);
           const std::string ftsmc_log = (fs::path(plots_dir) / "ftsmc_log.csv").string();
           write_log_csv(ftsmc_log, ref.log);
-          compare_args = " --compare " + quote(ftsmc_log) + " --compare-label ftsmc";
+          compare_args = " --compare " + shell_quote(ftsmc_log) + " --compare-label ftsmc";
         }
-        const std::string cmd = python() + " " + quote(plot_script()) + " " + quote(main_log) + " --out " +
-                                quote(plots_dir) + " --metrics " + quote(metrics_file) + " --label " +
-                                quote(res.metrics.controller) + compare_args;
-        std::fflush(stdout);  // our summary first, then the plot script's list of files
-        if (std::system(cmd.c_str()) != 0) {
-          std::fprintf(stderr, "winchsim: plotting failed: %s\n", cmd.c_str());
-          return 1;
-        }
+        if (!run_plot_script(main_log, plots_dir, metrics_file, res.metrics.controller, compare_args)) return 1;
       }
       return res.metrics.diverged ? 3 : 0;
     }

@@ -49,6 +49,14 @@ if(CDPR_DEBIAN_PYTHON)
   set_tests_properties(tools.plot_run PROPERTIES LABELS "tools" TIMEOUT 300)
 endif()
 
+# winchctl end to end without CAN: --sim with metrics, log and plots, a CSV
+# trajectory, and bad input refused before any bus is opened.
+if(CDPR_DEBIAN_PYTHON AND TARGET winchctl)
+  add_test(NAME sim.winchctl_cli
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/firmware/winchctl_cli.sh $<TARGET_FILE:winchctl> ${CMAKE_BINARY_DIR}/winchctl_cli)
+  set_tests_properties(sim.winchctl_cli PROPERTIES LABELS "sim" TIMEOUT 300)
+endif()
+
 find_program(CDPR_CLANG_FORMAT clang-format)
 if(CDPR_CLANG_FORMAT)
   add_test(NAME tools.clang_format COMMAND ${PROJECT_SOURCE_DIR}/tools/check_format.sh)
@@ -60,3 +68,15 @@ endif()
 add_test(NAME hil.two_process_vcan
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hil/two_process_vcan.sh ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/hil)
 set_tests_properties(hil.two_process_vcan PROPERTIES LABELS "hil" TIMEOUT 900 RUN_SERIAL TRUE)
+
+# The loop-timing benchmark (bench/loop_timing.sh: winchctl --sim --realtime
+# next to cyclictest) must keep running: one 1 s round, the table printed,
+# no timing checked. Needs Debian's rt-tests (tools/deps.sh installs it);
+# skipped (77) where SCHED_FIFO is not permitted.
+find_program(CDPR_CYCLICTEST cyclictest)
+if(CDPR_CYCLICTEST AND TARGET winchctl)
+  add_test(NAME tools.loop_timing_smoke
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tools/loop_timing_smoke.sh $<TARGET_FILE:winchctl> ${CMAKE_BINARY_DIR}/loop_timing_smoke)
+  set_tests_properties(tools.loop_timing_smoke PROPERTIES LABELS "tools" TIMEOUT 60 SKIP_RETURN_CODE 77
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+endif()

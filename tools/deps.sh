@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages the build, the tests and the plots need,
+# Installs the Debian 12 packages the build, the tests, the plots and the
+# loop-timing benchmark (rt-tests: cyclictest) need,
 # only those that are missing. Sourced by tools/quickstart.sh and tools/test.sh.
 set -euo pipefail
 
@@ -8,6 +9,7 @@ CDPR_DEB_PACKAGES=(
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-matplotlib
+  rt-tests
 )
 
 cdpr_install_deps() {

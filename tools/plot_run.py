@@ -47,11 +47,16 @@ DIST_HAT = ("dhx_N", "dhy_N", "dhz_N")
 DIST = ("dx_N", "dy_N", "dz_N")
 LENGTHS = ("L1_m", "L2_m", "L3_m", "L4_m")
 POS_FK = ("xe_m", "ye_m", "ze_m")
+VEL_FK = ("vxe_mps", "vye_mps", "vze_mps")
 
 # Columns the main log must contain (cable lengths and the FK estimate are
 # used when present but are not required).
 REQUIRED = ("t_s",) + POS + POS_D + VEL + VEL_D + TENSIONS + DIST_HAT + DIST
-OPTIONAL = LENGTHS + POS_FK
+OPTIONAL = LENGTHS + POS_FK + VEL_FK
+# A firmware log from a real bus (winchctl --can --log) has no true state:
+# its estimates stand in for it and the true disturbance is unknown.
+REQUIRED_ESTIMATE = ("t_s",) + POS_FK + VEL_FK + POS_D + VEL_D + TENSIONS \
+    + DIST_HAT
 # A comparison log only needs what Fig. 4 uses.
 REQUIRED_COMPARE = ("t_s",) + POS + POS_D
 
@@ -165,7 +170,37 @@ def load_log(path, required, label):
     t = cols["t_s"]
     if not np.isfinite(t).any():
         raise LogError(f"{path}: column t_s has no numeric values")
+    # Firmware logs have a row for every period and a state column; t_s
+    # (trajectory time) is nan before TRACKING. Plot the TRACKING rows.
+    keep = np.isfinite(t)
+    if "state" in index:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            reader = csv.reader(f)
+            next(reader, None)
+            states = [row[index["state"]].strip() if len(row) > index["state"] else ""
+                      for row in reader if row and any(c.strip() for c in row)]
+        if len(states) == len(keep):
+            keep &= np.array([s == "TRACKING" for s in states])
+    if not keep.any():
+        raise LogError(f"{path}: no TRACKING rows with a numeric t_s")
+    cols = {name: c[keep] for name, c in cols.items()}
     return Log(path, cols, label)
+
+
+def is_estimate_only(path):
+    """True for a firmware log without the true state (real bus)."""
+    with open(path, newline="", encoding="utf-8-sig") as f:
+        header = [h.strip() for h in (next(csv.reader(f), None) or [])]
+    return "x_m" not in header and "xe_m" in header
+
+
+def estimates_as_state(log):
+    """Use the firmware's estimates in place of the true state."""
+    for true, est in zip(POS + VEL, POS_FK + VEL_FK):
+        log.cols[true] = log.cols[est]
+    for name in DIST:
+        log.cols[name] = np.full_like(log.cols["t_s"], np.nan)
+    return log
 
 
 def load_metrics(path):
@@ -560,7 +595,13 @@ def main(argv=None):
         if tmax is None:
             tmax = _num(metrics.get("tension_max_limit_N"))
 
-        log = load_log(args.log, REQUIRED, str(label))
+        if is_estimate_only(args.log):
+            log = estimates_as_state(
+                load_log(args.log, REQUIRED_ESTIMATE, str(label)))
+            title = (title + ", " if title else "") + \
+                "firmware estimates (no true state)"
+        else:
+            log = load_log(args.log, REQUIRED, str(label))
         cmp_log = None
         if args.compare:
             cmp_label = args.compare_label or _stem(args.compare)

@@ -153,6 +153,53 @@ class PlotRunTest(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assert_pngs(out, r.stdout)
 
+    def test_rows_before_tracking_are_skipped(self):
+        # winchctl logs every period; t_s is nan before TRACKING.
+        log = os.path.join(self.tmp, "fw_sim.csv")
+        rows = synth_rows(duration=2.0)
+        boot = [["nan"] + [1e6] * (len(COLUMNS) - 1) for _ in range(50)]
+        write_csv(log, boot + rows)
+        out = os.path.join(self.tmp, "out")
+        r = run(log, "--out", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assert_pngs(out, r.stdout)
+
+    def test_only_tracking_rows_are_plotted_when_the_log_has_states(self):
+        # Rows of other states (HOLDING after the trajectory) are left out:
+        # with them the figures would show a stop, not the tracking.
+        log = os.path.join(self.tmp, "states.csv")
+        rows = synth_rows(duration=2.0)
+        holding = [[r[0] + 2.0] + [1e6] * (len(COLUMNS) - 1) for r in rows[:20]]
+        write_csv(log, [r + ["TRACKING"] for r in rows] +
+                  [r + ["HOLDING"] for r in holding],
+                  columns=list(COLUMNS) + ["state"])
+        out = os.path.join(self.tmp, "out")
+        r = run(log, "--out", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assert_pngs(out, r.stdout)
+        only_holding = os.path.join(self.tmp, "holding.csv")
+        write_csv(only_holding, [r + ["HOLDING"] for r in holding],
+                  columns=list(COLUMNS) + ["state"])
+        r = run(only_holding, "--out", out)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("no TRACKING rows", r.stderr)
+
+    def test_estimate_only_firmware_log_is_plotted(self):
+        # A real-bus firmware log: no true state, the estimates stand in.
+        est = ("t_s,xe_m,ye_m,ze_m,vxe_mps,vye_mps,vze_mps,xd_m,yd_m,zd_m,"
+               "vxd_mps,vyd_mps,vzd_mps,T1_N,T2_N,T3_N,T4_N,dhx_N,dhy_N,"
+               "dhz_N").split(",")
+        pick = [COLUMNS.index(c) for c in
+                ("t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")]
+        pick += [COLUMNS.index(c) for c in est[7:]]
+        rows = [[r[i] for i in pick] for r in synth_rows(duration=2.0)]
+        log = os.path.join(self.tmp, "fw_can.csv")
+        write_csv(log, rows, columns=est)
+        out = os.path.join(self.tmp, "out")
+        r = run(log, "--out", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assert_pngs(out, r.stdout)
+
     def test_large_log_decimated(self):
         # 60k rows > 50k decimation threshold
         log = os.path.join(self.tmp, "big.csv")

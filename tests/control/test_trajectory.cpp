@@ -451,5 +451,78 @@ TEST(CheckTrajectory, RejectsInvalidArgumentsWithoutLooping) {
   EXPECT_TRUE(check_trajectory(tr, paper_limits(), 1.0, 1.0, 0.1).ok);  // a single sample
 }
 
+// ------------------------------------------------------------ StopProfile
+
+TrajectorySample moving_sample() {
+  TrajectorySample s;
+  s.p_WD_m = Vec3(1.0, -0.5, 1.2);
+  s.v_WD_mps = Vec3(3.0, -1.0, 0.5);
+  s.a_WD_mps2 = Vec3(-2.0, 0.5, 1.0);
+  return s;
+}
+
+TEST(StopProfile, StartsAtTheMovingSampleAndEndsAtRestAtItsRestPoint) {
+  StopProfile stop;
+  const TrajectorySample from = moving_sample();
+  stop.plan(from, 5.0, 0.2);
+  const TrajectorySample s0 = stop.sample(0.0);
+  EXPECT_TRUE(CompareMatrices(s0.p_WD_m, from.p_WD_m, 1e-12));
+  EXPECT_TRUE(CompareMatrices(s0.v_WD_mps, from.v_WD_mps, 1e-12));
+  EXPECT_TRUE(CompareMatrices(s0.a_WD_mps2, from.a_WD_mps2, 1e-12));
+  // Just after the start the profile is continuous with the sample.
+  const TrajectorySample s1 = stop.sample(1e-6);
+  EXPECT_TRUE(CompareMatrices(s1.v_WD_mps, from.v_WD_mps, 1e-4));
+  const double T = stop.duration_s();
+  for (double t : {T - 1e-9, T, T + 1.0}) {
+    const TrajectorySample e = stop.sample(t);
+    EXPECT_TRUE(CompareMatrices(e.p_WD_m, stop.rest_point_m(), 1e-9)) << t;
+    EXPECT_LT(e.v_WD_mps.norm(), 1e-6) << t;
+    EXPECT_LT(e.a_WD_mps2.norm(), 1e-4) << t;
+  }
+  const Vec3 expected_rest = from.p_WD_m + from.v_WD_mps * (T / 2) + from.a_WD_mps2 * (T * T / 12);
+  EXPECT_TRUE(CompareMatrices(stop.rest_point_m(), expected_rest, 1e-12));
+}
+
+TEST(StopProfile, DurationKeepsThePeakDecelerationWithinTheLimit) {
+  TrajectorySample from;
+  from.p_WD_m = Vec3(0.0, 0.0, 1.0);
+  from.v_WD_mps = Vec3(kPi, kPi / 2, kPi / 4);  // the paper sinusoid's peak speeds
+  StopProfile stop;
+  stop.plan(from, 5.0, 0.2);
+  EXPECT_NEAR(stop.duration_s(), 1.5 * from.v_WD_mps.norm() / 5.0, 1e-12);
+  double peak = 0.0, last_speed = from.v_WD_mps.norm();
+  for (int i = 0; i <= 1000; ++i) {
+    const TrajectorySample s = stop.sample(stop.duration_s() * i / 1000.0);
+    peak = std::max(peak, s.a_WD_mps2.norm());
+    EXPECT_LE(s.v_WD_mps.norm(), last_speed + 1e-12);  // the speed only falls
+    last_speed = s.v_WD_mps.norm();
+  }
+  EXPECT_LE(peak, 5.0 + 1e-9);
+  EXPECT_GT(peak, 4.9);
+}
+
+TEST(StopProfile, TakesAtLeastTheMinimumDurationAndSurvivesBadLimits) {
+  TrajectorySample at_rest;
+  at_rest.p_WD_m = Vec3(0.5, 0.5, 0.5);
+  StopProfile stop;
+  stop.plan(at_rest, 5.0, 0.2);
+  EXPECT_DOUBLE_EQ(stop.duration_s(), 0.2);
+  EXPECT_TRUE(CompareMatrices(stop.rest_point_m(), at_rest.p_WD_m, 0.0));
+  for (double bad : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    stop.plan(moving_sample(), bad, 0.3);
+    EXPECT_DOUBLE_EQ(stop.duration_s(), 0.3) << bad;
+    EXPECT_TRUE(stop.sample(1.0).p_WD_m.allFinite()) << bad;
+  }
+}
+
+TEST(StopProfile, PlanAndSampleAllocateNothing) {
+  StopProfile stop;
+  cdpr::testing::AllocationWindow window;
+  stop.plan(moving_sample(), 5.0, 0.2);
+  const TrajectorySample s = stop.sample(0.3);
+  EXPECT_EQ(window.stop(), 0);
+  EXPECT_TRUE(s.p_WD_m.allFinite());
+}
+
 }  // namespace
 }  // namespace cdpr

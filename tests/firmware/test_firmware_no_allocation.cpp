@@ -4,8 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <memory>
 
 #include "firmware/sim_run.hpp"
+#include "firmware/telemetry_log.hpp"
 #include "loader/config.hpp"
 // Last: it replaces malloc, whose declarations the headers above bring in.
 #include "alloc_counter.hpp"
@@ -16,7 +18,9 @@ namespace {
 void begin(void* w) { static_cast<cdpr::testing::AllocationWindow*>(w)->start(); }
 void end(void* w) { (void)static_cast<cdpr::testing::AllocationWindow*>(w)->stop(); }
 
-long allocations_in_loop(PlantKind plant, const RigFaults& faults) {
+bool push_row(void* log, const SimLogRow& row) { return static_cast<TelemetryLog<SimLogRow>*>(log)->push_wait(row); }
+
+long allocations_in_loop(PlantKind plant, const RigFaults& faults, TelemetryLog<SimLogRow>* log = nullptr) {
   RigConfig cfg = load_rig_config(std::filesystem::path(CDPR_SOURCE_DIR) / "config/paper.yaml");
   const Scenario sc = make_scenario("paper-smooth", cfg.model);
   cdpr::testing::AllocationWindow window;
@@ -29,6 +33,10 @@ long allocations_in_loop(PlantKind plant, const RigFaults& faults) {
   opt.on_loop_begin = &begin;
   opt.on_loop_end = &end;
   opt.hook_context = &window;
+  if (log != nullptr) {
+    opt.log_sink = &push_row;
+    opt.log_context = log;
+  }
   const FirmwareSimResult r = run_firmware_sim(cfg, sc, opt);
   EXPECT_TRUE(r.final_state == FirmwareState::kStopped || r.final_state == FirmwareState::kFault);
   return cdpr::testing::g_allocation_count.load();
@@ -37,6 +45,18 @@ long allocations_in_loop(PlantKind plant, const RigFaults& faults) {
 TEST(FirmwareLoop, AllocatesNothingFromBootToStoppedOnBothPlants) {
   EXPECT_EQ(allocations_in_loop(PlantKind::kIdeal, {}), 0);
   EXPECT_EQ(allocations_in_loop(PlantKind::kWinch, {}), 0);
+}
+
+TEST(FirmwareLoop, AllocatesNothingWhileTheTelemetryLogWritesEveryPeriod) {
+  // The ring push in the loop and the writer thread's formatting both count
+  // (the counter sees every thread).
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / "cdpr_no_alloc_log.csv";
+  auto log = std::make_unique<TelemetryLog<SimLogRow>>(path, sim_log_header(), &write_sim_log_row, 1u << 12);
+  EXPECT_EQ(allocations_in_loop(PlantKind::kIdeal, {}, log.get()), 0);
+  const TelemetryLogStats st = log->close();
+  EXPECT_GT(st.rows_written, 3000u);
+  EXPECT_EQ(st.rows_dropped, 0u);
+  std::filesystem::remove(path);
 }
 
 TEST(FirmwareLoop, AllocatesNothingThroughAFault) {

@@ -2,7 +2,10 @@
 // the same Firmware code as on a real bus, virtual clock.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <vector>
 
 #include "firmware/sim_run.hpp"
 #include "loader/config.hpp"
@@ -79,6 +82,82 @@ TEST(FirmwareSim, AxisErrorIsAFaultNamingTheDrive) {
   EXPECT_TRUE(r.fault == FirmwareFault::kDriveError || r.fault == FirmwareFault::kDriveLeftClosedLoop)
       << firmware_fault_name(r.fault);
   EXPECT_EQ(r.fault_drive, 1);
+}
+
+std::vector<SimLogRow> g_rows;  // the log sink's store (tests run one at a time in a process)
+bool keep_row(void*, const SimLogRow& row) {
+  g_rows.push_back(row);
+  return true;
+}
+
+TEST(FirmwareSim, LogSinkGetsOneRowPerPeriodFromBootToTheEnd) {
+  const RigConfig cfg = paper_config();
+  const Scenario sc = make_scenario("paper-smooth", cfg.model);
+  FirmwareSimOptions opt;
+  opt.firmware.tracking_duration_s = 4.0;
+  opt.keep_log = false;
+  opt.log_sink = &keep_row;
+  g_rows.clear();
+  g_rows.reserve(20000);
+  const FirmwareSimResult r = run_firmware_sim(cfg, sc, opt);
+  ASSERT_EQ(r.final_state, FirmwareState::kStopped);
+  ASSERT_EQ(g_rows.size(), r.counters.steps);
+  EXPECT_EQ(r.log_rows_dropped, 0u);
+  for (std::size_t i = 0; i < g_rows.size(); ++i) ASSERT_EQ(g_rows[i].fw.k, i);
+  EXPECT_EQ(g_rows.front().fw.state, static_cast<std::uint8_t>(FirmwareState::kBoot));
+  EXPECT_TRUE(std::isnan(g_rows.front().fw.t_s));  // no trajectory time before TRACKING
+  EXPECT_EQ(g_rows.back().fw.state, static_cast<std::uint8_t>(FirmwareState::kStopped));
+  EXPECT_TRUE(g_rows.front().truth.held);
+  // While tracking, the row's reference and estimate are the firmware's own.
+  const auto tracking = std::find_if(g_rows.begin(), g_rows.end(), [](const SimLogRow& x) {
+    return x.fw.state == static_cast<std::uint8_t>(FirmwareState::kTracking) && x.fw.t_s > 2.0;
+  });
+  ASSERT_NE(tracking, g_rows.end());
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(tracking->fw.p_WG_est_m[a], tracking->truth.p_WG_m[a], 5e-3);
+    EXPECT_NEAR(tracking->fw.p_WD_m[a], tracking->truth.p_WG_m[a], 5e-3);
+  }
+  EXPECT_GE(tracking->fw.rx_to_tx_us, 0.0);
+}
+
+TEST(FirmwareSim, StopRequestWhileMovingFastBringsTheGrabSmoothlyToRest) {
+  // SIGINT at full speed on the paper sinusoid: the reference decelerates
+  // within stop_decel_mps2 and the grab follows it to rest; no jump to a
+  // stationary point (that overshot by 0.6 m).
+  const RigConfig cfg = paper_config();
+  const Scenario sc = make_scenario("paper-smooth", cfg.model);
+  FirmwareSimOptions opt;
+  opt.firmware.tracking_duration_s = 20.0;
+  opt.keep_log = false;
+  opt.log_sink = &keep_row;
+  opt.stop_request_s = 7.3;  // trajectory time ~6, the sinusoid at speed
+  g_rows.clear();
+  g_rows.reserve(20000);
+  const FirmwareSimResult r = run_firmware_sim(cfg, sc, opt);
+  ASSERT_EQ(r.final_state, FirmwareState::kStopped);
+  const auto holding = std::find_if(g_rows.begin(), g_rows.end(), [](const SimLogRow& x) {
+    return x.fw.state == static_cast<std::uint8_t>(FirmwareState::kHolding);
+  });
+  ASSERT_NE(holding, g_rows.end());
+  const double speed_at_stop = std::hypot(holding->fw.v_WD_mps[0], holding->fw.v_WD_mps[1], holding->fw.v_WD_mps[2]);
+  EXPECT_GT(speed_at_stop, 1.0);
+  double max_decel = 0.0, max_error_m = 0.0;
+  const double dt_s = 1.0 / opt.firmware.rate_hz;
+  for (auto it = holding + 1; it != g_rows.end(); ++it) {
+    if (it->fw.state != static_cast<std::uint8_t>(FirmwareState::kHolding)) break;
+    double dv = 0.0, e = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      dv += std::pow(it->fw.v_WD_mps[a] - (it - 1)->fw.v_WD_mps[a], 2);
+      e += std::pow(it->truth.p_WG_m[a] - it->fw.p_WD_m[a], 2);
+    }
+    max_decel = std::max(max_decel, std::sqrt(dv) / dt_s);
+    max_error_m = std::max(max_error_m, std::sqrt(e));
+  }
+  EXPECT_LE(max_decel, opt.firmware.stop_decel_mps2 * 1.01);
+  EXPECT_LT(max_error_m, 5e-3);
+  // At rest at the end.
+  const SimLogRow& last = g_rows.back();
+  EXPECT_LT(std::hypot(last.truth.v_WG_mps[0], last.truth.v_WG_mps[1], last.truth.v_WG_mps[2]), 1e-2);
 }
 
 }  // namespace

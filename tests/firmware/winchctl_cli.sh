@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# winchctl end to end (no CAN needed): the quick start's main job in short
+# (--sim, paper scenario, metrics + complete log + plots), a CSV trajectory,
+# and bad input refused with exit 2 and a message before any bus is opened.
+# Usage: winchctl_cli.sh WINCHCTL OUT_DIR
+set -uo pipefail
+winchctl=$1
+out=$2
+cd "$(dirname "$0")/../.."
+rm -rf "$out"
+mkdir -p "$out"
+fails=0
+check() {  # check NAME CONDITION...
+  local name=$1
+  shift
+  if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fails=$((fails + 1)); fi
+}
+expect_refusal() {  # expect_refusal NAME MESSAGE ARGS...
+  local name=$1 message=$2
+  shift 2
+  "$winchctl" "$@" > "$out/refusal.txt" 2>&1
+  local code=$?
+  check "$name: exit 2" test $code -eq 2
+  check "$name: says '$message'" grep -q -- "$message" "$out/refusal.txt"
+}
+
+"$winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --sim --scenario paper --duration 2 \
+  --metrics "$out/paper/m.json" --plots "$out/paper" > "$out/paper.txt" 2>&1
+check "paper --sim --plots: exit 0" test $? -eq 0
+for png in fig2_tracking fig3_velocity_error fig4_position_error path3d tensions disturbance; do
+  check "paper: $png.png written" test -s "$out/paper/$png.png"
+done
+/usr/bin/python3 - "$out/paper" <<'PY'
+import csv, json, sys
+d = sys.argv[1]
+m = json.load(open(f"{d}/m.json"))
+rows = list(csv.DictReader(open(f"{d}/log.csv")))
+ks = [int(r["k"]) for r in rows]
+problems = []
+if m["final_state"] != "STOPPED": problems.append(f"final state {m['final_state']}")
+if ks != list(range(len(rows))): problems.append("gaps in k")
+if len(rows) != m["periods"]: problems.append(f"{len(rows)} rows for {m['periods']} periods")
+if m["log"]["rows_dropped"] != 0: problems.append("rows dropped")
+states = {r["state"] for r in rows}
+for s in ("BOOT", "ARMING", "PRETENSION", "TRACKING", "HOLDING"):
+    if s not in states: problems.append(f"no {s} row")
+for key in ("rms_position_error_m", "rx_to_tx_us", "overruns", "buses"):
+    if key not in m: problems.append(f"metrics without {key}")
+print("log:", len(rows), "rows,", "; ".join(problems) or "complete")
+sys.exit(1 if problems else 0)
+PY
+check "paper: the log has every period and the metrics their keys" test $? -eq 0
+
+"$winchctl" --config config/paper.yaml --sim --trajectory config/trajectories/square.csv --metrics "$out/square.json" \
+  > "$out/square.txt" 2>&1
+check "--trajectory square.csv: exit 0 (STOPPED)" test $? -eq 0
+check "--trajectory: tracks the file's whole length" grep -q '"duration_s": 20' "$out/square.json"
+
+printf 't_s,x_m,y_m,z_m\n0,1,0,1\n5,1,1,1\n' > "$out/away.csv"
+expect_refusal "a rig trajectory that does not start at home" "not at the configured home" \
+  --config config/paper.yaml --can vcan0 --trajectory "$out/away.csv"
+expect_refusal "the paper scenario on a rig" "not allowed on a real rig" --config config/paper.yaml --can vcan0 \
+  --scenario paper
+expect_refusal "--sim and --can together" "exactly one of --sim and --can" --config config/paper.yaml --sim \
+  --can vcan0
+printf 'rig:\n  mass_kg: -1\n' > "$out/bad.yaml"
+expect_refusal "a bad rig file" "bad.yaml" --config "$out/bad.yaml" --sim
+printf 't_s,x_m,y_m,z_m\n0,0,0,1\n0,1,0,1\n' > "$out/nonmonotonic.csv"
+expect_refusal "a trajectory with non-increasing time" "nonmonotonic.csv" --config config/paper.yaml --sim \
+  --trajectory "$out/nonmonotonic.csv"
+
+if [ $fails -ne 0 ]; then echo "$fails check(s) failed"; exit 1; fi
+echo "all passed"
