@@ -72,6 +72,10 @@ rig:
     viscous_friction_Nms: 1.0e-4
     motor_torque_limit_Nm: 10.0
     encoder_counts_per_turn: 16384   # 14-bit absolute encoder (AS5047P class)
+    # No holding brakes (the paper says nothing of them): a disarmed winch
+    # lets its cable run out, so faults without trustworthy feedback end with
+    # the grab on the floor (docs/safety.md). Set true per winch where fitted.
+    brake: false
 
 controllers:
   # The paper's law, Eq. (9)-(10), with the paper's Section 4 gains.
@@ -93,6 +97,7 @@ controllers:
 
 sim:
   substep_s: 5.0e-4
+  floor_z_m: 0.0          # the floor of the simulated rig (winchctl --sim, winchsim serve)
   # The paper's simulation has no model error and ideal sensors.
   model_error:
     mass_fraction: 0.0
@@ -120,3 +125,25 @@ can:
   heartbeat_timeout_s: 0.35 # a drive silent for 3.5 heartbeats is lost
   encoder_period_s: 0.001   # encoder_msg_rate_ms = 1 for the 1 kHz loop
   watchdog_timeout_s: 0.05  # axis.config.watchdog_timeout: 50 control periods
+
+# Fault detection and reactions (docs/safety.md). These are the defaults
+# (SafetyConfig in loader/config.hpp). No landing_m: the grab lands below home
+# on the workspace floor, (0, 0, 0).
+safety:
+  landing_speed_mps: 1.0      # peak speed of the landing path
+  unload_s: 0.5               # landed: tensions ramp to zero, then the drives idle
+  fault_hold_s: 0.5           # trustworthy feedback: stop, hold this long, then land
+  fault_stop_decel_mps2: 15.0
+  open_loop_hold_s: 0.5       # no trustworthy feedback, no brakes: hold the weight open loop, then disarm
+  encoder_bridge_cycles: 20   # a missing encoder estimate is predicted for 20 periods, then FAULT
+  infeasible_max_s: 0.25
+  workspace_margin_m: 0.1
+  speed_margin: 1.25
+  slack_rate_mps: 0.05
+  slack_s: 0.05
+  send_failure_periods: 10
+  rx_overflow_max: 32
+  error_passive_max_s: 0.5
+  overrun_periods: 20
+  fk_residual_max_m: 0.005
+  fk_residual_s: 0.1

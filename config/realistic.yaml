@@ -96,6 +96,9 @@ rig:
     viscous_friction_Nms: 2.0e-4
     motor_torque_limit_Nm: 3.5
     encoder_counts_per_turn: 16384
+    # Spring-applied holding brakes released by an ODrive GPIO while the axis
+    # is armed: a disarmed winch holds its cable (docs/safety.md).
+    brake: true
 
 controllers:
   # Gains are per unit mass (controller.hpp) and carry over from the 1 kg rig,

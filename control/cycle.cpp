@@ -32,6 +32,7 @@ void ControlCycle::home(const EncoderSample& encoders, const Vec3& p_WG_known) n
   last_good_p_WG_m_ = p_WG_known;
   v_filtered_mps_.setZero();
   controller_started_ = false;
+  observed_valid_ = false;
   telemetry_ = CycleTelemetry{};
   telemetry_.p_WG_est_m = p_WG_known;
 }
@@ -72,6 +73,44 @@ const CycleTelemetry& ControlCycle::estimate(double dt_s) noexcept {
   }
   tm.v_WG_est_mps = v_filtered_mps_;
 
+  return tm;
+}
+
+const CycleTelemetry& ControlCycle::observe(const Vec4& tension_applied_N, double dt_s) noexcept {
+  CycleTelemetry& tm = telemetry_;
+  tm.fault = Fault::kNone;
+  const bool dt_ok = valid_dt(dt_s);
+  const bool tension_ok = all_finite(tension_applied_N);
+  tm.tension_cmd_N = tension_applied_N;
+  tm.force_applied_N.setZero();
+  // 1. The tensions that acted since the previous estimate, at its W.
+  if (observed_valid_ && dt_ok && tension_ok) {
+    tm.force_applied_N = structure_matrix(J_) * tension_applied_N;
+    controller_.commit(observed_, tm.force_applied_N, dt_s);
+  }
+  // 2. Lengths, FK, velocity.
+  estimate(dt_s);
+  observed_valid_ = false;
+  const bool inputs_ok = all_finite(encoders_.motor_turns) && all_finite(encoders_.motor_turns_per_s);
+  if (!dt_ok || !tension_ok || !inputs_ok) {
+    tm.fault = !dt_ok ? Fault::kBadTimeStep : Fault::kNonFiniteInput;
+    return tm;
+  }
+  // 3. The observer's estimate here (the reference: hold this point).
+  ControlInput in;
+  in.p_WG_m = tm.p_WG_est_m;
+  in.v_WG_mps = tm.v_WG_est_mps;
+  in.reference = TrajectorySample{};
+  in.reference.p_WD_m = tm.p_WG_est_m;
+  in.dt_s = dt_s;
+  tm.reference = in.reference;
+  if (!controller_started_) {
+    controller_.reset(in);
+    controller_started_ = true;
+  }
+  tm.law = controller_.compute(in);
+  observed_ = in;
+  observed_valid_ = true;
   return tm;
 }
 

@@ -66,6 +66,23 @@ class ControlCycle {
   // well). On a fault the outputs are still bounded and finite.
   [[nodiscard]] Fault update(const TrajectorySample& reference, double dt_s) noexcept;
 
+  // The estimator without the law, for a recorded run (firmware/replay.hpp):
+  // the controller's disturbance observer driven by the tensions that were
+  // commanded instead of by its own. Call after read(), once per period:
+  //   1. unless this is the first call since home(): commits W T to the
+  //      controller over dt_s, with T = tension_applied_N (the tensions that
+  //      acted since the previous call) and W and the velocity of the
+  //      previous call's estimate, exactly as update() commits the tensions
+  //      it distributed;
+  //   2. estimate(dt_s) (lengths, FK, velocity);
+  //   3. the controller's d_hat at this estimate into telemetry().law.d_hat_N
+  //      (the first call starts the controller, as the first update() does;
+  //      law.force_N is what the law would ask to hold this point, unused).
+  // telemetry().tension_cmd_N = tension_applied_N, force_applied_N = W T of
+  // step 1. A non-finite tension or a bad dt commits nothing and sets fault.
+  // Laws without an observer give d_hat = 0.
+  const CycleTelemetry& observe(const Vec4& tension_applied_N, double dt_s) noexcept;
+
   // The firmware measures the age of each period's encoder samples (receive
   // timestamps) and sets the prediction horizon from it.
   void set_latency_compensation_s(double latency_s) noexcept { settings_.latency_compensation_s = latency_s; }
@@ -87,7 +104,9 @@ class ControlCycle {
   Vec3 last_good_p_WG_m_ = Vec3::Zero();
   Vec3 v_filtered_mps_ = Vec3::Zero();
   bool controller_started_ = false;
-  Mat43 J_ = Mat43::Zero();  // cable Jacobian at the latest estimate
+  Mat43 J_ = Mat43::Zero();      // cable Jacobian at the latest estimate
+  ControlInput observed_{};      // observe(): the controller input of the previous call
+  bool observed_valid_ = false;  // ... and it reached the observer
   CycleTelemetry telemetry_{};
 };
 

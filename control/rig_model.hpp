@@ -20,6 +20,10 @@ struct WinchParams {
   double viscous_friction_Nms = 1e-4;      // at the drum shaft, N m s / rad
   double motor_torque_limit_Nm = 10.0;     // at the motor shaft
   double encoder_counts_per_turn = 16384;  // motor-side counts per motor turn (sim quantisation)
+  // A holding brake that engages whenever the axis is disarmed (IDLE, Estop,
+  // error; an ODrive can drive one from a GPIO). Without one, a disarmed
+  // backdrivable winch lets its cable run out under the grab's weight.
+  bool brake = false;
 };
 
 // Cable material, used by the winch plant (axial stiffness EA / L).

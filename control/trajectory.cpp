@@ -141,6 +141,36 @@ TrajectorySample StopProfile::sample(double t_since_s) const noexcept {
   return s;
 }
 
+// ---------------------------------------------------------------- MoveProfile
+
+void MoveProfile::plan(const Vec3& from_m, const Vec3& to_m, double peak_speed_mps, double min_duration_s) noexcept {
+  from_m_ = from_m;
+  to_m_ = to_m;
+  double T = std::isfinite(min_duration_s) && min_duration_s > 0.0 ? min_duration_s : 1e-3;
+  const double dist = (to_m - from_m).norm();
+  if (std::isfinite(peak_speed_mps) && peak_speed_mps > 0.0 && std::isfinite(dist))
+    T = std::max(T, 1.875 * dist / peak_speed_mps);
+  duration_s_ = T;
+}
+
+TrajectorySample MoveProfile::sample(double t_since_s) const noexcept {
+  TrajectorySample s;
+  if (!(t_since_s > 0.0)) {
+    s.p_WD_m = from_m_;
+    return s;
+  }
+  if (t_since_s >= duration_s_) {
+    s.p_WD_m = to_m_;
+    return s;
+  }
+  const double u = t_since_s / duration_s_, T = duration_s_;
+  const Vec3 h = to_m_ - from_m_;
+  s.p_WD_m = from_m_ + h * (u * u * u * (10.0 + u * (-15.0 + 6.0 * u)));
+  s.v_WD_mps = h * (u * u * (30.0 + u * (-60.0 + 30.0 * u)) / T);
+  s.a_WD_mps2 = h * (u * (60.0 + u * (-180.0 + 120.0 * u)) / (T * T));
+  return s;
+}
+
 // ---------------------------------------------------------------- Piecewise
 //
 // Segment trajectories are sampled at the absolute time t (not segment-local).

@@ -75,6 +75,22 @@ class StopProfile {
   std::array<Vec3, 5> coeff_{};  // in normalised time tau in [0, 1]
 };
 
+// A rest-to-rest move planned inside the loop (noexcept, no allocation):
+// the minimum-jerk quintic p0 + (p1 - p0)(10 s^3 - 15 s^4 + 6 s^5), whose
+// peak speed is 1.875 |p1 - p0| / T; T is the shortest time that keeps the
+// peak speed within peak_speed_mps, and at least min_duration_s.
+class MoveProfile {
+ public:
+  void plan(const Vec3& from_m, const Vec3& to_m, double peak_speed_mps, double min_duration_s) noexcept;
+  [[nodiscard]] TrajectorySample sample(double t_since_s) const noexcept;
+  [[nodiscard]] double duration_s() const noexcept { return duration_s_; }
+  [[nodiscard]] const Vec3& to_m() const noexcept { return to_m_; }
+
+ private:
+  double duration_s_ = 1.0;
+  Vec3 from_m_ = Vec3::Zero(), to_m_ = Vec3::Zero();
+};
+
 // Piecewise: segments[k] is active from its start time until the next
 // segment starts. Holds non-owning pointers; the owner keeps them alive.
 class PiecewiseTrajectory final : public Trajectory {

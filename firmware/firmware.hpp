@@ -5,7 +5,7 @@
 // `--sim`). Everything is allocated in the constructor; step() never
 // allocates, throws, locks or logs.
 //
-// States and their physical meaning (docs/firmware.md):
+// States and their physical meaning (docs/firmware.md, docs/safety.md):
 //   BOOT        drives powered, axes idle; waiting for every drive's heartbeat
 //               and encoder estimate. The grab rests at the configured home.
 //   ARMING      Clear_Errors, Set_Controller_Mode(torque, passthrough) and a
@@ -21,10 +21,19 @@
 //   HOLDING     the reference comes smoothly to rest from where it was
 //               (trajectory done, or a stop was requested: SIGINT/SIGTERM),
 //               and the law holds that point.
-//   STOPPED     drives set idle after holding; the run is over.
-//   FAULT       a fault was detected (reason and drive recorded); every drive
-//               gets an Estop. (Reactions that suit a suspended load, such as
-//               landing first, are the safety issue's.)
+//   LANDING     the law lowers the grab along a smooth path to the landing
+//               pose on the floor; there the tensions ramp to zero (the floor
+//               takes the weight) and the drives are set idle.
+//   STOPPED     landed, drives idle; the run is over.
+//   FAULT_HOLD  a fault with trustworthy feedback: the law stops the grab and
+//               holds it (safety.fault_hold_s), then LANDING.
+//   FAULT_OPEN_LOOP  a fault without trustworthy feedback on a rig where not
+//               every winch has a brake: the last good tensions are held as
+//               torques, open loop, for safety.open_loop_hold_s, then Estop.
+//   SET_DOWN    a fault while pretensioning: tensions ramp to zero and the
+//               grab settles back on its support, then the drives idle.
+//   FAULT       the run is over after a fault (reason, drive and detail
+//               recorded); every drive disarmed (brakes engage where fitted).
 #pragma once
 
 #include <array>
@@ -51,6 +60,10 @@ enum class FirmwareState : std::uint8_t {
   kHolding = 4,
   kStopped = 5,
   kFault = 6,
+  kLanding = 7,
+  kFaultHold = 8,
+  kFaultOpenLoop = 9,
+  kSetDown = 10,
 };
 
 // Numbered, stable: they appear in logs and metrics. Only append.
@@ -66,11 +79,32 @@ enum class FirmwareFault : std::uint16_t {
   kDirectionCheck = 8,       // a tension step did not shorten its cable
   kOverruns = 9,             // too many consecutive loop overruns
   kBusOff = 10,              // a bus went bus-off
-  kControl = 11,             // the control cycle reported non-finite input/output
+  kControl = 11,             // the control cycle reported non-finite input/output or no FK solution
+  kTensionInfeasible = 12,   // the wanted force was out of the tension box for too long
+  kWorkspace = 13,           // the estimated position left the workspace (plus margin)
+  kSpeedLimit = 14,          // the estimated speed exceeded the limit (times the margin)
+  kSlackCable = 15,          // a cable at its tension floor kept paying out
+  kBusErrors = 16,           // send failures, receive overflow or error-passive past their thresholds
+  kFkResidual = 17,          // the lengths stopped meeting in one point (drum slip, wrong length)
 };
+
+// How a fault is met (docs/safety.md). Numbered, stable.
+enum class FaultReaction : std::uint8_t {
+  kNone = 0,
+  kDisarm = 1,          // nothing lifted yet: disarm now
+  kSetDown = 2,         // pretensioning: ramp the tensions down onto the support, then idle
+  kLand = 3,            // trustworthy feedback: hold, land at the landing pose, then idle
+  kDisarmOnBrakes = 4,  // feedback not trustworthy, every winch braked: Estop now, the brakes hold
+  kHoldOpenLoopThenDisarm =
+      5,  // feedback not trustworthy, a winch without brake: hold the last good tensions, then Estop
+};
+
+// Whether the firmware can still trust its position estimate after f.
+[[nodiscard]] bool feedback_trustworthy_after(FirmwareFault f) noexcept;
 
 [[nodiscard]] std::string_view firmware_state_name(FirmwareState s) noexcept;
 [[nodiscard]] std::string_view firmware_fault_name(FirmwareFault f) noexcept;
+[[nodiscard]] std::string_view fault_reaction_name(FaultReaction r) noexcept;
 
 struct FirmwareSettings {
   double rate_hz = 1000.0;
@@ -89,11 +123,11 @@ struct FirmwareSettings {
   double direction_step_N = 1.0;   // extra tension of the direction check, per cable
   double direction_step_s = 0.04;  // its duration
   double direction_min_shortening_m = 2e-5;
-  double encoder_timeout_s = 0.02;
-  // Predict the position forward by the measured age of the encoder samples
-  // (now - their receive time, mean over the drives), see CycleSettings.
+  // Predict the position forward by the age of the freshest encoder sample
+  // (now - its receive time), see CycleSettings; an older sample of one
+  // drive (a missing estimate, bridged) is extrapolated with its velocity.
   bool compensate_sample_age = true;
-  int overrun_fault_count = 20;  // consecutive overruns that make a fault
+  // Thresholds and reactions are the config's `safety:` section.
 };
 
 // One period of the firmware's own view (what it logs on a real bus).
@@ -102,6 +136,7 @@ struct FirmwareTelemetry {
   double tracking_t_s = -1.0;  // since TRACKING entry (also in HOLDING), < 0 before TRACKING
   FirmwareState state = FirmwareState::kBoot;
   FirmwareFault fault = FirmwareFault::kNone;
+  FaultReaction reaction = FaultReaction::kNone;
   CycleTelemetry cycle{};  // valid in PRETENSION.. (after homing)
   Vec4 torque_cmd_Nm = Vec4::Zero();
   bool overran = false;
@@ -136,6 +171,12 @@ class Firmware {
   [[nodiscard]] FirmwareState state() const noexcept { return state_; }
   [[nodiscard]] FirmwareFault fault() const noexcept { return fault_; }
   [[nodiscard]] int fault_drive() const noexcept { return fault_drive_; }  // -1 if none
+  // The fault's detail: the axis error bits (drive faults), the bus index
+  // (bus faults), the cycle's Fault (control), else 0.
+  [[nodiscard]] std::uint32_t fault_detail() const noexcept { return fault_detail_; }
+  [[nodiscard]] FaultReaction reaction() const noexcept { return reaction_; }
+  // Time from the fault's detection to the end of its reaction (disarmed), s; < 0 while reacting.
+  [[nodiscard]] double fault_time_s() const noexcept { return fault_time_s_; }
   [[nodiscard]] bool finished() const noexcept {
     return state_ == FirmwareState::kStopped || state_ == FirmwareState::kFault;
   }
@@ -149,9 +190,15 @@ class Firmware {
   void send(std::size_t bus, const CanFrame& f) noexcept;
   void send_torques(const Vec4& torque_Nm) noexcept;
   void enter(FirmwareState s, std::int64_t now_ns) noexcept;
-  void fail(FirmwareFault f, int drive, std::int64_t now_ns) noexcept;
-  bool check_drives(std::int64_t now_ns) noexcept;  // false: entered FAULT
-  [[nodiscard]] EncoderSample encoders() const noexcept;
+  void fail(FirmwareFault f, int drive, std::uint32_t detail, std::int64_t now_ns) noexcept;
+  bool check_drives(std::int64_t now_ns) noexcept;  // false: a fault was raised
+  bool check_buses(std::int64_t now_ns) noexcept;   // false: a fault was raised
+  bool check_control(const CycleTelemetry& tm, Fault f, std::int64_t now_ns) noexcept;
+  void control_step(std::int64_t now_ns) noexcept;  // TRACKING .. LANDING
+  void open_loop(const Vec4& tension_N) noexcept;
+  void finish(FirmwareState final_state, bool estop, std::int64_t now_ns) noexcept;
+  [[nodiscard]] bool all_braked() const noexcept;
+  [[nodiscard]] EncoderSample encoders(std::int64_t now_ns) noexcept;
   [[nodiscard]] Vec4 torques_for(const Vec4& tension_N) const noexcept;
 
   const RigConfig& config_;
@@ -167,6 +214,24 @@ class Firmware {
   FirmwareState state_ = FirmwareState::kBoot;
   FirmwareFault fault_ = FirmwareFault::kNone;
   int fault_drive_ = -1;
+  std::uint32_t fault_detail_ = 0;
+  FaultReaction reaction_ = FaultReaction::kNone;
+  std::int64_t fault_ns_ = 0;
+  double fault_time_s_ = -1.0;
+  Vec4 last_good_tension_N_ = Vec4::Zero();  // the last tensions commanded before a fault
+  Vec3 last_good_p_WG_m_ = Vec3::Zero();     // the last position estimate before a fault
+  Vec4 ramp_from_N_ = Vec4::Zero();          // SET_DOWN / unload: tensions at the start of the ramp
+  MoveProfile landing_{};
+  bool unloading_ = false;
+  std::int64_t unload_since_ns_ = 0;
+  double infeasible_s_ = 0.0, fk_bad_s_ = 0.0;
+  std::array<double, kNumCables> slack_s_{};
+  int send_failure_run_ = 0;
+  std::uint64_t send_failures_before_ = 0;
+  std::uint64_t rx_overflow_start_ = 0;
+  bool rx_overflow_started_ = false;
+  std::array<std::int64_t, 8> error_passive_since_ns_{};  // per bus, 0: not error-passive
+  std::array<std::int64_t, 8> bus_off_since_ns_{};
   bool stop_requested_ = false;
   bool started_ = false;
   std::int64_t t0_ns_ = 0, state_since_ns_ = 0, tracking_start_ns_ = 0;

@@ -34,7 +34,11 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
   rig_cfg.model.p_WHome = sc.p_WG_start_m;
   SimulatedRig rig(rig_cfg, opt.plant, rig_buses, opt.faults, sc.disturbance, sc.p_WG_start_m);
   FirmwareSettings fs = opt.firmware;
-  Firmware fw(cfg, fw_buses, *sc.trajectory, fs);
+  std::vector<CanBus*> fw_view = fw_buses;  // what the firmware is given
+  if (opt.wrap_bus != nullptr)
+    for (std::size_t b = 0; b < fw_view.size(); ++b)
+      fw_view[b] = opt.wrap_bus(opt.wrap_context, b, *fw_buses[b], clock);
+  Firmware fw(cfg, fw_view, *sc.trajectory, fs);
 
   const double dt_s = 1.0 / fs.rate_hz;
   const std::int64_t dt_ns = static_cast<std::int64_t>(std::llround(dt_s * 1e9));
@@ -53,17 +57,20 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
   }
   std::vector<BusLoadMark> marks(wires.size());
   bool tracking_seen = false;
+  bool landing_seen = false;  // from LANDING on, touching the floor is the plan
   std::int64_t last_wake_ns = 0;
   bool overran = false;
 
   if (opt.on_loop_begin) opt.on_loop_begin(opt.hook_context);
   std::int64_t slot = 0;  // the schedule: period `slot` starts at t0 + slot * dt
-  for (long k = 0; k < max_steps && !fw.finished(); ++k) {
+  long end_steps = static_cast<long>(std::llround(std::max(0.0, opt.after_end_s) * fs.rate_hz));
+  for (long k = 0; k < max_steps && (!fw.finished() || end_steps-- > 0); ++k) {
     std::int64_t deadline_ns = t0_ns + slot * dt_ns;
     clock.sleep_until(deadline_ns);
     const std::int64_t woke_ns = clock.now_ns();
     const double wake_latency_us = 1e-3 * static_cast<double>(woke_ns - deadline_ns);
     std::int64_t missed = 0;
+    if (!opt.realtime) overran = false;
     if (opt.realtime) {
       wake_us.push_back(wake_latency_us);
       if (k > 0) period_us.push_back(1e-3 * static_cast<double>(woke_ns - last_wake_ns));
@@ -86,6 +93,16 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
     clock.sleep_until(deadline_ns + dt_ns / 2);
     const FirmwareState prev = fw.state();
     const std::int64_t fw_now_ns = clock.now_ns();
+    const FirmwareSideFaults& ff = opt.firmware_faults;
+    const double since_start_s = 1e-9 * static_cast<double>(fw_now_ns - t0_ns);
+    if (ff.bus >= 0 && static_cast<std::size_t>(ff.bus) < wires.size()) {
+      const bool on = since_start_s >= ff.bus_from_s && since_start_s < ff.bus_until_s;
+      const BusState want = on ? ff.bus_state : BusState::kErrorActive;
+      if (fw_buses[static_cast<std::size_t>(ff.bus)]->state() != want)
+        wires[static_cast<std::size_t>(ff.bus)]->force_state(0, want);
+    }
+    if (ff.overrun_from_s >= 0.0 && since_start_s >= ff.overrun_from_s && since_start_s < ff.overrun_until_s)
+      overran = true;
     if (opt.stop_request_s >= 0.0 && fw_now_ns - t0_ns >= static_cast<std::int64_t>(opt.stop_request_s * 1e9))
       fw.request_stop();
     fw.step(fw_now_ns, overran);
@@ -97,6 +114,14 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
     const Vec3 p_mid = 0.5 * (before.p_WG_m + after.p_WG_m), v_mid = 0.5 * (before.v_WG_mps + after.v_WG_mps);
     const Vec3 d_true_N =
         lumped_disturbance_N(cfg.model, before.p_WG_m, before.v_WG_mps, after.v_WG_mps, tm.cycle.tension_cmd_N, dt_s);
+    if (tm.fault != FirmwareFault::kNone && res.fault_at_s < 0.0) res.fault_at_s = tm.t_s;
+    {
+      landing_seen = landing_seen || tm.state == FirmwareState::kLanding;
+      if (!rig.on_support() && !landing_seen) {
+        res.min_z_m = std::min(res.min_z_m, after.p_WG_m.z());
+        if (after.floor_force_N.z() > 0.0) res.floor_hit = true;
+      }
+    }
     if (opt.log_sink != nullptr) {
       SimLogRow row;
       row.fw = make_firmware_log_row(tm, static_cast<std::uint64_t>(k), fw_now_ns, wake_latency_us);
@@ -146,6 +171,9 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
   res.final_state = fw.state();
   res.fault = fw.fault();
   res.fault_drive = fw.fault_drive();
+  res.fault_detail = fw.fault_detail();
+  res.reaction = fw.reaction();
+  res.fault_reaction_s = fw.fault_time_s();
   res.counters = fw.counters();
   res.timing.wakeup_latency_us = latency_stats(wake_us);
   res.timing.period_us = latency_stats(period_us);

@@ -12,6 +12,7 @@
 #include "firmware/firmware.hpp"
 #include "firmware/firmware_log.hpp"
 #include "firmware/loop_timing.hpp"
+#include "hal/clock.hpp"
 #include "sim/metrics.hpp"
 #include "sim/odrive_rig.hpp"
 #include "sim/runner.hpp"
@@ -19,10 +20,21 @@
 
 namespace cdpr {
 
+// Faults on the firmware's side of the bus (the rig's own are RigFaults).
+struct FirmwareSideFaults {
+  int bus = -1;  // config bus whose firmware-side controller is forced, -1: none
+  BusState bus_state = BusState::kBusOff;
+  double bus_from_s = 0.0;       // time since power-up
+  double bus_until_s = 1e30;     // then error-active again (restart-ms)
+  double overrun_from_s = -1.0;  // periods in [from, until) are reported as overrun, -1: none
+  double overrun_until_s = 0.0;
+};
+
 struct FirmwareSimOptions {
   PlantKind plant = PlantKind::kIdeal;
   FirmwareSettings firmware{};
   RigFaults faults{};
+  FirmwareSideFaults firmware_faults{};
   bool realtime = false;  // pace by CLOCK_MONOTONIC instead of a virtual clock
   bool keep_log = true;   // keep the TRACKING/HOLDING rows in FirmwareSimResult::log
   // Called once per period, BOOT to the end, with the firmware's row and the
@@ -32,10 +44,20 @@ struct FirmwareSimOptions {
   void* log_context = nullptr;
   double settle_s = 5.0;         // steady-state metrics from this trajectory time
   double max_run_s = 600.0;      // safety cap on the whole run (boot included)
+  double after_end_s = 0.0;      // keep stepping rig and firmware this long after STOPPED / FAULT (fault campaign)
   double stop_request_s = -1.0;  // >= 0: request a stop (as SIGINT does) at this time since power-up
   // The simulated hardware's own config, where it differs from what the
   // firmware is told (wrong direction signs, drum radius...). nullptr: the same.
   const RigConfig* rig_config = nullptr;
+  // Wraps the firmware's end of each bus before the firmware is built
+  // (winchctl --candump: a recording decorator, firmware/bus_recorder.hpp).
+  // Called once per config bus, in order, with the bus index, the firmware's
+  // VirtualBus endpoint and the run's clock; returns the CanBus the firmware
+  // is given: the endpoint itself or a decorator of it that outlives the
+  // run. nullptr: the firmware gets the endpoints. Bus reports still count
+  // the endpoints.
+  CanBus* (*wrap_bus)(void*, std::size_t, CanBus&, const Clock&) = nullptr;
+  void* wrap_context = nullptr;
   // Called right before the first and right after the last period (tests
   // count heap allocations between them).
   void (*on_loop_begin)(void*) = nullptr;
@@ -57,7 +79,13 @@ struct FirmwareSimResult {
   FirmwareState final_state = FirmwareState::kBoot;
   FirmwareFault fault = FirmwareFault::kNone;
   int fault_drive = -1;
-  double boot_to_tracking_s = 0;  // time from power-up to TRACKING
+  std::uint32_t fault_detail = 0;
+  FaultReaction reaction = FaultReaction::kNone;
+  double fault_at_s = -1.0;        // detection, time since power-up
+  double fault_reaction_s = -1.0;  // detection to the end of the reaction (disarmed)
+  double boot_to_tracking_s = 0;   // time from power-up to TRACKING
+  double min_z_m = 1e30;           // lowest true height while airborne, outside LANDING/STOPPED
+  bool floor_hit = false;          // the grab touched the floor outside LANDING (a fall)
   FirmwareCounters counters{};
   LoopTiming timing{};  // meaningful with realtime = true
   std::vector<BusReport> buses;

@@ -62,9 +62,10 @@ class TelemetryLog {
   static constexpr std::size_t kStdioBufferBytes = std::size_t{1} << 16;
 
   // Opens (truncates) `path`, writes `header` (a line end is added unless it
-  // has one) and starts the writer thread. ring_capacity is rounded up to a
-  // power of two. Throws std::runtime_error / std::invalid_argument naming the
-  // path.
+  // has one; an empty header writes nothing, for formats without a header
+  // line such as candump logs) and starts the writer thread. ring_capacity
+  // is rounded up to a power of two. Throws std::runtime_error /
+  // std::invalid_argument naming the path.
   TelemetryLog(const std::filesystem::path& path, std::string_view header, FormatFn format, std::size_t ring_capacity,
                std::chrono::nanoseconds poll_period = kDefaultPollPeriod)
       : path_(path), format_(format), poll_period_(poll_period), ring_(checked_capacity(path, ring_capacity)) {
@@ -76,7 +77,7 @@ class TelemetryLog {
     if (!file_) throw std::runtime_error(path_.string() + ": cannot open for writing: " + std::strerror(errno));
     buffer_ = std::make_unique<char[]>(kStdioBufferBytes);
     std::setvbuf(file_.get(), buffer_.get(), _IOFBF, kStdioBufferBytes);
-    const bool ends_line = !header.empty() && header.back() == '\n';
+    const bool ends_line = header.empty() || header.back() == '\n';
     if (std::fwrite(header.data(), 1, header.size(), file_.get()) != header.size() ||
         (!ends_line && std::fputc('\n', file_.get()) == EOF) || std::fflush(file_.get()) != 0) {
       throw std::runtime_error(path_.string() + ": cannot write the CSV header: " + std::strerror(errno));

@@ -1,6 +1,7 @@
 // winchctl: the cable-robot firmware.
 //   winchctl --config config/paper.yaml --sim --scenario paper --metrics out.json --plots out/
 //   winchctl --config config/paper.yaml --can can0,can1 --scenario hold --log fw.csv   (real drives)
+//   winchctl --config config/paper.yaml --replay run.log --log replay.csv   (a --candump recording, no bus)
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
@@ -13,9 +14,12 @@
 #include <string>
 #include <thread>
 
+#include "control/trajectory_verify.hpp"
 #include "firmware/bus_budget.hpp"
+#include "firmware/bus_recorder.hpp"
 #include "firmware/firmware_log.hpp"
 #include "firmware/realtime.hpp"
+#include "firmware/replay.hpp"
 #include "firmware/sim_run.hpp"
 #include "firmware/telemetry_log.hpp"
 #include "hal/clock.hpp"
@@ -28,6 +32,17 @@ namespace fs = std::filesystem;
 using namespace cdpr;
 
 namespace {
+
+// Before any motion: the whole path against the workspace, the pulleys'
+// hull, the speed and acceleration limits and tension feasibility, at the
+// control period. Prints the first offending time and reason; false: refuse.
+bool trajectory_accepted(const RigModel& model, const Trajectory& trajectory, double duration_s, double rate_hz,
+                         const std::string& what) {
+  const TrajectoryVerdict v = verify_trajectory(model, trajectory, duration_s, 1.0 / rate_hz);
+  if (v.ok) return true;
+  std::fprintf(stderr, "winchctl: %s: trajectory refused before any motion: %s\n", what.c_str(), v.message.c_str());
+  return false;
+}
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop = true; }
@@ -81,13 +96,40 @@ void make_parent_dirs(const std::string& path) {
 // The firmware on real drives: SocketCAN, the monotonic clock, absolute
 // deadlines. Returns the process exit code.
 int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings& fs, const std::string& ifaces_arg,
-               const RealtimeRequest& rt, const Outputs& out);
+               const RealtimeRequest& rt, const Outputs& out, const std::string& candump_path);
+
+// --replay: the estimator on a recorded candump log, no bus. `home`: where
+// the grab was at power-up (the scenario's start, as --sim homes there) or
+// nullptr for the configured home.
+int run_replay(const RigConfig& cfg, const std::string& log_path, const std::string& ifaces_arg, double rate_hz,
+               const std::string& controller, const Vec3* home, const Outputs& out);
+
+nlohmann::json candump_json(const std::string& path, const TelemetryLogStats& s) {
+  return {{"path", path},
+          {"frames_written", s.rows_written},
+          {"frames_dropped", s.rows_dropped},
+          {"write_failed", s.write_failed}};
+}
+
+// --candump in --sim: the firmware's end of each bus, recorded under the
+// config's bus name.
+struct SimRecording {
+  CandumpRecorder* recorder;
+  const RigConfig* config;
+};
+CanBus* wrap_sim_bus(void* ctx, std::size_t bus, CanBus& endpoint, const Clock& clock) {
+  const auto* r = static_cast<const SimRecording*>(ctx);
+  return &r->recorder->wrap(endpoint, clock, r->config->can.buses[bus].name);
+}
 
 nlohmann::json sim_json(const FirmwareSimResult& r, bool realtime) {
   nlohmann::json j = metrics_to_json(r.metrics);
   j["final_state"] = std::string(firmware_state_name(r.final_state));
   j["fault"] = std::string(firmware_fault_name(r.fault));
   j["fault_drive"] = r.fault_drive;
+  j["fault_detail"] = r.fault_detail;
+  j["reaction"] = std::string(fault_reaction_name(r.reaction));
+  j["fault_reaction_s"] = r.fault_reaction_s;
   j["boot_to_tracking_s"] = r.boot_to_tracking_s;
   j["frames_rx"] = r.counters.frames_rx;
   j["frames_unclaimed"] = r.counters.frames_unclaimed;
@@ -119,7 +161,7 @@ nlohmann::json sim_json(const FirmwareSimResult& r, bool realtime) {
 int main(int argc, char** argv) {
   CLI::App app{"winchctl: cable-robot firmware (ODrive winches over CAN)"};
   std::string config_path = "config/paper.yaml", gains_path, scenario_name = "paper-smooth",
-              controller_str = "do-nftsmc", plant_str = "ideal", can_ifaces, trajectory_csv;
+              controller_str = "do-nftsmc", plant_str = "ideal", can_ifaces, trajectory_csv, candump_path, replay_path;
   Outputs out;
   double rate_hz = 0.0, duration_s = 20.0;
   bool sim = false, realtime = false;
@@ -129,7 +171,7 @@ int main(int argc, char** argv) {
   app.add_flag("--sim", sim, "run against the simulated rig in this process (VirtualBus, virtual clock)");
   app.add_option("--can", can_ifaces, "CAN interfaces for the config's buses, in order: IFACE[,IFACE]");
   app.add_flag("--realtime", realtime, "with --sim: pace the run by the real monotonic clock");
-  app.add_option("--scenario", scenario_name, "paper-smooth | hold | paper (--sim only)");
+  CLI::Option* scenario_opt = app.add_option("--scenario", scenario_name, "paper-smooth | hold | paper (--sim only)");
   CLI::Option* traj_opt =
       app.add_option("--trajectory", trajectory_csv,
                      "CSV waypoints t_s,x_m,y_m,z_m instead of a scenario (validated; on a rig it must start at home)")
@@ -149,11 +191,27 @@ int main(int argc, char** argv) {
                  "per-period CSV log (every period; --sim: with the true state; --can: what the firmware knows)");
   app.add_option("--plots", out.plots_dir,
                  "write PNG plots, the log and metrics.json into this folder (--sim: runs ftsmc too, for Fig. 4)");
+  app.add_option("--candump", candump_path,
+                 "record all bus traffic (--sim, --can) to this candump log (can-utils: canplayer, log2asc)");
+  app.add_option("--replay", replay_path,
+                 "no bus: run the estimator on a candump log (--log: CSV; --can: the log's interfaces for the "
+                 "config's buses; --rate: fixed evaluation rate)")
+      ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
 
   try {
     RigConfig cfg = load_rig_config(config_path);
     if (!gains_path.empty()) load_gains_file(gains_path, cfg.gains);
+    if (!replay_path.empty()) {
+      if (sim || !candump_path.empty()) {
+        std::fprintf(stderr, "winchctl: --replay runs without a bus: not with --sim or --candump\n");
+        return 2;
+      }
+      std::unique_ptr<Vec3> home;  // --scenario / --trajectory: the run started at its start (as --sim)
+      if (scenario_opt->count() > 0 || traj_opt->count() > 0)
+        home = std::make_unique<Vec3>(make_scenario(scenario_name, cfg.model, trajectory_csv).p_WG_start_m);
+      return run_replay(cfg, replay_path, can_ifaces, rate_hz, controller_str, home.get(), out);
+    }
     const double rate = rate_hz > 0 ? rate_hz : (cfg.can.buses.size() >= 2 ? 1000.0 : 500.0);
     // Bus budget before anything is sent: refuse a configuration above 90 %
     // (for --can, per interface in run_on_can).
@@ -194,11 +252,13 @@ int main(int argc, char** argv) {
         return 2;
       }
       if (duration_s < 0) duration_s = sc.trajectory->end_time_s();
+      if (!trajectory_accepted(cfg.model, *sc.trajectory, duration_s, rate, from_csv ? trajectory_csv : scenario_name))
+        return 2;
       FirmwareSettings fs;
       if (!parse_controller_name(controller_str, fs.controller)) return 2;
       fs.rate_hz = rate;
       fs.tracking_duration_s = duration_s;
-      return run_on_can(cfg, sc, fs, can_ifaces, rt, out);
+      return run_on_can(cfg, sc, fs, can_ifaces, rt, out, candump_path);
     }
     if (!from_csv && scenario_name != "paper-smooth" && scenario_name != "hold" && scenario_name != "paper") {
       std::fprintf(stderr, "winchctl: unknown scenario '%s'\n", scenario_name.c_str());
@@ -206,6 +266,8 @@ int main(int argc, char** argv) {
     }
     const Scenario sc = make_scenario(scenario_name, cfg.model, trajectory_csv);
     if (duration_s < 0) duration_s = sc.trajectory->end_time_s();
+    if (!trajectory_accepted(cfg.model, *sc.trajectory, duration_s, rate, from_csv ? trajectory_csv : scenario_name))
+      return 2;
     FirmwareSimOptions opt;
     if (!parse_plant_name(plant_str, opt.plant) || !parse_controller_name(controller_str, opt.firmware.controller))
       return 2;
@@ -222,10 +284,20 @@ int main(int argc, char** argv) {
       opt.log_sink = realtime ? &push_row<SimLogRow> : &push_row_waiting<SimLogRow>;
       opt.log_context = tlog.get();
     }
+    std::unique_ptr<CandumpRecorder> recorder;
+    SimRecording recording{nullptr, &cfg};
+    if (!candump_path.empty()) {
+      make_parent_dirs(candump_path);
+      recorder = std::make_unique<CandumpRecorder>(candump_path, /*wait_when_full=*/!realtime);
+      recording.recorder = recorder.get();
+      opt.wrap_bus = &wrap_sim_bus;
+      opt.wrap_context = &recording;
+    }
     if (realtime)  // the loop-timing benchmark: the same start-up as on a real rig
       for (const std::string& w : apply_realtime(rt)) std::fprintf(stderr, "winchctl: warning: %s\n", w.c_str());
     const FirmwareSimResult r = run_firmware_sim(cfg, sc, opt);
     const TelemetryLogStats log_stats = tlog ? tlog->close() : TelemetryLogStats{};
+    const TelemetryLogStats candump_stats = recorder ? recorder->close() : TelemetryLogStats{};
     const Metrics& m = r.metrics;
     std::printf("winchctl --sim: scenario %s, controller %s, plant %s, %.0f Hz\n", sc.name.c_str(),
                 m.controller.c_str(), m.plant.c_str(), m.rate_hz);
@@ -253,6 +325,12 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(log_stats.rows_written),
                   static_cast<unsigned long long>(log_stats.rows_dropped));
     }
+    if (recorder) {
+      j["candump"] = candump_json(candump_path, candump_stats);
+      std::printf("  candump: %s (%llu frames, %llu dropped)\n", candump_path.c_str(),
+                  static_cast<unsigned long long>(candump_stats.rows_written),
+                  static_cast<unsigned long long>(candump_stats.rows_dropped));
+    }
     if (!out.metrics_path.empty()) write_text_file(out.metrics_path, j.dump(2) + "\n");
     if (!out.plots_dir.empty()) {
       const std::string metrics_file = (fs::path(out.plots_dir) / "metrics.json").string();
@@ -263,6 +341,7 @@ int main(int argc, char** argv) {
         const std::string ftsmc_log = (fs::path(out.plots_dir) / "ftsmc_log.csv").string();
         FirmwareSimOptions o2 = opt;
         o2.firmware.controller = ControllerKind::kFtsmc;
+        o2.wrap_bus = nullptr;  // --candump records the main run only
         TelemetryLog<SimLogRow> flog(ftsmc_log, sim_log_header(), &write_sim_log_row, kLogRingRows);
         o2.log_sink = &push_row_waiting<SimLogRow>;
         o2.log_context = &flog;
@@ -283,7 +362,7 @@ int main(int argc, char** argv) {
 namespace {
 
 int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings& fs, const std::string& ifaces_arg,
-               const RealtimeRequest& rt, const Outputs& out) {
+               const RealtimeRequest& rt, const Outputs& out, const std::string& candump_path) {
   const std::vector<std::string> ifaces = split_commas(ifaces_arg);
   if (ifaces.empty() || ifaces.size() > cfg.can.buses.size()) {
     std::fprintf(stderr, "winchctl: --can needs 1..%zu interfaces for the config's buses\n", cfg.can.buses.size());
@@ -301,6 +380,15 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
     std::fprintf(stderr, "winchctl: worst-case bus load above 90 %%: lower --rate or use two interfaces\n");
     return 2;
   }
+  // The recorder (its file and ring) before the sockets: a socket queues
+  // frames from the moment it is open, and what arrives before the first
+  // period only fills its receive queue.
+  MonotonicClock recorder_clock;
+  std::unique_ptr<CandumpRecorder> recorder;
+  if (!candump_path.empty()) {
+    make_parent_dirs(candump_path);
+    recorder = std::make_unique<CandumpRecorder>(candump_path);
+  }
   std::vector<std::unique_ptr<SocketCanBus>> sockets;
   std::vector<std::int64_t> iface_bitrate_bps(ifaces.size(), 0);
   for (std::size_t i = 0; i < ifaces.size(); ++i) {
@@ -313,8 +401,13 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
     o.filters = odrive_node_filters(nodes);
     sockets.push_back(std::make_unique<SocketCanBus>(ifaces[i], o));
   }
+  // --candump: one recording decorator per interface (config buses that
+  // share an interface share its decorator, as they share the socket).
+  std::vector<CanBus*> per_iface;
+  for (std::size_t i = 0; i < sockets.size(); ++i)
+    per_iface.push_back(recorder ? &recorder->wrap(*sockets[i], recorder_clock, ifaces[i]) : sockets[i].get());
   std::vector<CanBus*> buses;
-  for (std::size_t b = 0; b < cfg.can.buses.size(); ++b) buses.push_back(sockets[iface_of_bus[b]].get());
+  for (std::size_t b = 0; b < cfg.can.buses.size(); ++b) buses.push_back(per_iface[iface_of_bus[b]]);
   Firmware fw(cfg, buses, *sc.trajectory, fs);
   const std::string main_log = out.main_log();
   std::unique_ptr<TelemetryLog<FirmwareLogRow>> tlog;
@@ -394,11 +487,15 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   console.join();
   const double elapsed_s = 1e-9 * static_cast<double>(clock.now_ns() - start_ns);
   const TelemetryLogStats log_stats = tlog ? tlog->close() : TelemetryLogStats{};
+  const TelemetryLogStats candump_stats = recorder ? recorder->close() : TelemetryLogStats{};
   const FirmwareCounters& fc = fw.counters();
   nlohmann::json j;
   j["final_state"] = std::string(firmware_state_name(fw.state()));
   j["fault"] = std::string(firmware_fault_name(fw.fault()));
   j["fault_drive"] = fw.fault_drive();
+  j["fault_detail"] = fw.fault_detail();
+  j["reaction"] = std::string(fault_reaction_name(fw.reaction()));
+  j["fault_reaction_s"] = fw.fault_time_s();
   j["scenario"] = sc.name;
   j["controller"] = std::string(controller_name(fs.controller));
   j["rate_hz"] = fs.rate_hz;
@@ -413,6 +510,7 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   j["frames_rejected"] = fc.frames_rejected;
   j["send_failures"] = fc.send_failures;
   if (tlog) j["log"] = log_json(main_log, log_stats);
+  if (recorder) j["candump"] = candump_json(candump_path, candump_stats);
   nlohmann::json jb = nlohmann::json::array();
   for (std::size_t i = 0; i < sockets.size(); ++i) {
     const BusCounters& c = sockets[i]->counters();
@@ -441,6 +539,59 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
     if (!run_plot_script(main_log, out.plots_dir, metrics_file, std::string(controller_name(fs.controller)))) return 1;
   }
   return fw.state() == FirmwareState::kStopped ? 0 : 1;
+}
+
+int run_replay(const RigConfig& cfg_in, const std::string& log_path, const std::string& ifaces_arg, double rate_hz,
+               const std::string& controller, const Vec3* home, const Outputs& out) {
+  RigConfig cfg = cfg_in;
+  if (home != nullptr) cfg.model.p_WHome = *home;
+  ReplayOptions ro;
+  ro.interfaces = split_commas(ifaces_arg);
+  ro.rate_hz = rate_hz;
+  if (!parse_controller_name(controller, ro.controller)) return 2;
+  struct FileCloser {
+    void operator()(std::FILE* f) const noexcept { (void)std::fclose(f); }
+  };
+  std::unique_ptr<std::FILE, FileCloser> csv;
+  if (!out.log_path.empty()) {
+    make_parent_dirs(out.log_path);
+    csv.reset(std::fopen(out.log_path.c_str(), "w"));
+    if (!csv) throw std::runtime_error(out.log_path + ": cannot open for writing");
+    std::fprintf(csv.get(), "%s\n", replay_csv_header());
+  }
+  std::FILE* const f = csv.get();
+  const ReplaySummary s = replay_candump(cfg, log_path, ro, [f](const ReplayRow& r) {
+    if (f != nullptr) write_replay_csv_row(f, r);
+  });
+  if (csv && (std::ferror(csv.get()) != 0 || std::fclose(csv.release()) != 0))
+    throw std::runtime_error(out.log_path + ": write failed");
+  std::string buses;
+  for (std::size_t b = 0; b < s.bus_interfaces.size(); ++b)
+    buses +=
+        (b ? ", " : "") + cfg.can.buses[b].name + " = " + (s.bus_interfaces[b].empty() ? "-" : s.bus_interfaces[b]);
+  std::printf("winchctl --replay: %s, %llu frames over %.3f s (%s; interfaces mapped %s)\n", log_path.c_str(),
+              static_cast<unsigned long long>(s.frames), s.last_t_s - s.first_t_s, buses.c_str(), s.mapping.c_str());
+  std::printf(
+      "  frames: %llu used by the drives, %llu commands (%llu torques), %llu rejected, %llu for no drive, "
+      "%llu on other interfaces\n",
+      static_cast<unsigned long long>(s.frames_used), static_cast<unsigned long long>(s.frames_commands),
+      static_cast<unsigned long long>(s.frames_torque), static_cast<unsigned long long>(s.frames_rejected),
+      static_cast<unsigned long long>(s.frames_unclaimed), static_cast<unsigned long long>(s.frames_other_iface));
+  if (!s.homed) {
+    std::printf("  never homed: not every drive reported an encoder estimate (check --can for the interfaces)\n");
+    return 1;
+  }
+  const ReplayRow& e = s.last;
+  std::printf("  homed at t = %.6f s at (%.4f, %.4f, %.4f) m; %llu evaluations (%s)\n", s.home_t_s,
+              cfg.model.p_WHome.x(), cfg.model.p_WHome.y(), cfg.model.p_WHome.z(),
+              static_cast<unsigned long long>(s.evaluations),
+              rate_hz > 0 ? "fixed rate" : "at every complete set of encoder estimates");
+  std::printf("  last: t = %.6f s, FK (%.4f, %.4f, %.4f) m, d_hat (%.3f, %.3f, %.3f) N; max FK residual %.3g m\n",
+              e.t_s, e.p_WG_est_m.x(), e.p_WG_est_m.y(), e.p_WG_est_m.z(), e.d_hat_N.x(), e.d_hat_N.y(), e.d_hat_N.z(),
+              s.max_fk_residual_m);
+  if (!out.log_path.empty())
+    std::printf("  log: %s (%llu rows)\n", out.log_path.c_str(), static_cast<unsigned long long>(s.evaluations));
+  return 0;
 }
 
 }  // namespace

@@ -8,8 +8,10 @@
 // the whole section is read, so they see the final values (file or default).
 #include "loader/config.hpp"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -57,6 +59,21 @@ std::string describe(const YAML::Node& n) {
     }
   }
   return "?";
+}
+
+// A scalar written plainly (`1.5`), or explicitly tagged as a number
+// (`!!float 1`, `!!int 3`). Quoted scalars have tag "!", `!!str 1` has the
+// str tag and any other tag (`!custom 1`) its own: those are not numbers.
+bool plain_or_numeric_tag(const YAML::Node& n) {
+  const std::string& tag = n.Tag();
+  return tag == "?" || tag == "tag:yaml.org,2002:float" || tag == "tag:yaml.org,2002:int";
+}
+
+// A tag as written: the YAML core schema's tags in their short form (`!!str`).
+std::string tag_text(const YAML::Node& n) {
+  constexpr std::string_view core = "tag:yaml.org,2002:";
+  const std::string& tag = n.Tag();
+  return tag.starts_with(core) ? "!!" + tag.substr(core.size()) : tag;
 }
 
 // Allowed interval of a number, with its own wording.
@@ -149,6 +166,7 @@ class Reader {
   double number(const YAML::Node& n, const std::string& path, const Range& range) const {
     if (!n.IsScalar()) fail(path, "expected a number", describe(n));
     if (n.Tag() == "!") fail(path, "expected a number, not a quoted string", describe(n));
+    if (!plain_or_numeric_tag(n)) fail(path, "expected a number, not a value tagged " + tag_text(n), describe(n));
     const std::string& s = n.Scalar();
     double v = 0.0;
     if (s == ".nan" || s == ".NaN" || s == ".NAN") {
@@ -161,9 +179,11 @@ class Reader {
       std::string_view t = s;
       if (!t.empty() && t.front() == '+') t.remove_prefix(1);
       const auto res = std::from_chars(t.data(), t.data() + t.size(), v);
-      if (t.empty() || res.ec != std::errc() || res.ptr != t.data() + t.size()) {
+      if (t.empty() || res.ptr != t.data() + t.size() ||
+          (res.ec != std::errc() && res.ec != std::errc::result_out_of_range)) {
         fail(path, "expected a number", describe(n));
       }
+      if (res.ec == std::errc::result_out_of_range) fail(path, "number out of the range of a double", s);
     }
     if (!std::isfinite(v)) fail(path, "must be a finite number", s);
     if (!range.contains(v)) fail(path, range.text(), s);
@@ -188,7 +208,7 @@ class Reader {
   }
 
   bool boolean(const YAML::Node& n, const std::string& path) const {
-    if (n.IsScalar() && n.Tag() != "!") {
+    if (n.IsScalar() && (n.Tag() == "?" || n.Tag() == "tag:yaml.org,2002:bool")) {
       const std::string& s = n.Scalar();
       if (s == "true" || s == "True" || s == "TRUE") return true;
       if (s == "false" || s == "False" || s == "FALSE") return false;
@@ -263,6 +283,7 @@ std::vector<WinchField> winch_fields(const Reader& r) {
                                      const std::string& p) { w.motor_torque_limit_Nm = r.number(v, p, gt(0)); }},
       {"encoder_counts_per_turn", [&r](WinchParams& w, const YAML::Node& v,
                                        const std::string& p) { w.encoder_counts_per_turn = r.integer(v, p, ge(1)); }},
+      {"brake", [&r](WinchParams& w, const YAML::Node& v, const std::string& p) { w.brake = r.boolean(v, p); }},
   };
 }
 
@@ -522,6 +543,7 @@ void read_controllers(Reader& r, const YAML::Node& n, const std::string& path, C
 void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams& s) {
   r.map(n, path,
         {{"substep_s", r.num(s.substep_s, in_oc(0, 0.01))},
+         {"floor_z_m", r.num(s.floor_z_m, any())},
          {"model_error",
           [&](const YAML::Node& v, const std::string& p) {
             r.map(v, p,
@@ -536,6 +558,48 @@ void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams
                    {"measurement_delay_periods", r.integer_into(q.measurement_delay_periods, in_cc(0, 10))},
                    {"command_delay_periods", r.integer_into(q.command_delay_periods, in_cc(0, 10))}});
           }}});
+}
+
+// ---------------------------------------------------------------------------
+// safety:
+
+void read_safety(Reader& r, const YAML::Node& n, const std::string& path, SafetyConfig& s) {
+  r.map(n, path,
+        {{"landing_m",
+          [&](const YAML::Node& v, const std::string& p) {
+            s.landing_m = r.vec3(v, p);
+            s.landing_set = true;
+          }},
+         {"landing_speed_mps", r.num(s.landing_speed_mps, in_oc(0, 10))},
+         {"unload_s", r.num(s.unload_s, in_oc(0, 60))},
+         {"fault_hold_s", r.num(s.fault_hold_s, ge(0))},
+         {"fault_stop_decel_mps2", r.num(s.fault_stop_decel_mps2, gt(0))},
+         {"open_loop_hold_s", r.num(s.open_loop_hold_s, ge(0))},
+         {"encoder_bridge_cycles", r.integer_into(s.encoder_bridge_cycles, in_cc(0, 10000))},
+         {"infeasible_max_s", r.num(s.infeasible_max_s, ge(0))},
+         {"workspace_margin_m", r.num(s.workspace_margin_m, ge(0))},
+         {"speed_margin", r.num(s.speed_margin, ge(1))},
+         {"slack_rate_mps", r.num(s.slack_rate_mps, gt(0))},
+         {"slack_s", r.num(s.slack_s, gt(0))},
+         {"send_failure_periods", r.integer_into(s.send_failure_periods, in_cc(1, 1000000))},
+         {"rx_overflow_max",
+          [&](const YAML::Node& v, const std::string& p) {
+            s.rx_overflow_max = static_cast<std::uint64_t>(r.integer(v, p, ge(0)));
+          }},
+         {"error_passive_max_s", r.num(s.error_passive_max_s, gt(0))},
+         {"overrun_periods", r.integer_into(s.overrun_periods, in_cc(1, 1000000))},
+         {"fk_residual_max_m", r.num(s.fk_residual_max_m, gt(0))},
+         {"fk_residual_s", r.num(s.fk_residual_s, gt(0))}});
+}
+
+void check_safety(Reader& r, const RigConfig& c) {
+  const Vec3 land = landing_pose_m(c);
+  const RigModel& m = c.model;
+  for (int k = 0; k < 3; ++k) {
+    if (land[k] < m.workspace_min_m[k] || land[k] > m.workspace_max_m[k]) {
+      r.fail("safety.landing_m", "must lie inside the workspace (rig.workspace)", std::to_string(land[k]));
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -650,13 +714,84 @@ void read_can(Reader& r, const YAML::Node& n, const std::string& path, CanConfig
 
 // ---------------------------------------------------------------------------
 
+// What a document of the event stream holds: where it starts, whether it
+// has any node other than an empty one, and where its first node is.
+class DocumentProbe final : public YAML::EventHandler {
+ public:
+  void OnDocumentStart(const YAML::Mark& mark) override { start = mark; }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark& mark, YAML::anchor_t) override { node(mark); }
+  void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t, const std::string&) override { node(mark); }
+  void OnSequenceStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
+    node(mark);
+  }
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
+    node(mark);
+  }
+  void OnMapEnd() override {}
+
+  YAML::Mark start = YAML::Mark::null_mark();
+  YAML::Mark first_node = YAML::Mark::null_mark();
+  bool has_content = false;
+
+ private:
+  void node(const YAML::Mark& mark) {
+    if (!has_content) first_node = mark;
+    has_content = true;
+  }
+};
+
+std::string line_column(const YAML::Mark& m) {
+  return "line " + std::to_string(m.line + 1) + ", column " + std::to_string(m.column + 1);
+}
+
 YAML::Node parse_yaml(const std::string& text, const std::string& name) {
   try {
-    return YAML::Load(text);
+    // One document: YAML::Load reads the first and silently ignores the
+    // rest, so the rest is read as events and must be empty (a trailing `---`
+    // with nothing after it is harmless). Not YAML::LoadAll: at text yaml-cpp
+    // 0.7 cannot read after a complete top-level node (`{a: 1}` then a line
+    // `,`, or `!t, x`) its parser stops advancing and returns empty documents
+    // for ever; here a document that starts where the previous one did ends
+    // the loop as that syntax error (found by fuzz/fuzz_rig_config).
+    YAML::Node root = YAML::Load(text);
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    DocumentProbe first;
+    if (!parser.HandleNextDocument(first)) return root;
+    std::size_t documents = 1;
+    int previous_start = first.start.pos;
+    for (;;) {
+      DocumentProbe doc;
+      if (!parser.HandleNextDocument(doc)) break;
+      ++documents;
+      const bool stuck = doc.start.pos <= previous_start;
+      const std::size_t at = std::min(static_cast<std::size_t>(std::max(doc.start.pos, 0)), text.size());
+      const bool starts_with_marker = text.compare(at, 3, "---") == 0;
+      if (stuck || (doc.has_content && !starts_with_marker)) {
+        throw ConfigError(name + ": " + line_column(doc.start) +
+                          ": YAML syntax error: text after the end of the top-level node that is not part of it");
+      }
+      if (doc.has_content) {
+        // Count the documents for the message (stopping where the parser would).
+        std::size_t total = documents;
+        for (int last = doc.start.pos;;) {
+          DocumentProbe more;
+          if (!parser.HandleNextDocument(more) || more.start.pos <= last) break;
+          last = more.start.pos;
+          ++total;
+        }
+        throw ConfigError(name + ": line " + std::to_string(doc.first_node.line + 1) +
+                          ": a second YAML document (after '---'); a config file is one document (got " +
+                          std::to_string(total) + " documents)");
+      }
+      previous_start = doc.start.pos;
+    }
+    return root;
   } catch (const YAML::ParserException& e) {
-    std::string where = e.mark.is_null() ? std::string()
-                                         : "line " + std::to_string(e.mark.line + 1) + ", column " +
-                                               std::to_string(e.mark.column + 1) + ": ";
+    std::string where = e.mark.is_null() ? std::string() : line_column(e.mark) + ": ";
     throw ConfigError(name + ": " + where + "YAML syntax error: " + e.msg);
   } catch (const YAML::Exception& e) {
     throw ConfigError(name + ": YAML error: " + e.what());
@@ -686,7 +821,9 @@ RigConfig parse_rig_config(const std::string& yaml_text, const std::string& name
           {{"rig", [&](const YAML::Node& v, const std::string& p) { read_rig(r, v, p, cfg.model); }, true},
            {"controllers", [&](const YAML::Node& v, const std::string& p) { read_controllers(r, v, p, cfg.gains); }},
            {"sim", [&](const YAML::Node& v, const std::string& p) { read_sim(r, v, p, cfg.sim); }},
-           {"can", [&](const YAML::Node& v, const std::string& p) { read_can(r, v, p, cfg.can); }}});
+           {"can", [&](const YAML::Node& v, const std::string& p) { read_can(r, v, p, cfg.can); }},
+           {"safety", [&](const YAML::Node& v, const std::string& p) { read_safety(r, v, p, cfg.safety); }}});
+    check_safety(r, cfg);
   } catch (const YAML::Exception& e) {  // not expected: the reader checks types itself
     throw ConfigError(name + ": YAML error: " + e.what());
   }
@@ -698,8 +835,11 @@ RigConfig load_rig_config(const std::filesystem::path& path) {
 }
 
 void load_gains_file(const std::filesystem::path& path, ControllerGains& gains) {
-  const std::string name = path.string();
-  const YAML::Node root = parse_yaml(read_text_file(path), name);
+  parse_gains(read_text_file(path), path.string(), gains);
+}
+
+void parse_gains(const std::string& yaml_text, const std::string& name, ControllerGains& gains) {
+  const YAML::Node root = parse_yaml(yaml_text, name);
   ControllerGains merged = gains;  // strong guarantee: `gains` is untouched on error
   Reader r(name);
   try {

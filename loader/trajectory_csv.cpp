@@ -133,6 +133,7 @@ int axis_outside(const Vec3& p, const TrajectoryLimits& limits) {
 WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::string& name,
                                        const TrajectoryLimits& limits) {
   std::vector<WaypointTrajectory::Waypoint> waypoints;
+  std::vector<std::size_t> row_lines;  // the line of each waypoint's row
   std::string_view rest(text);
   if (rest.starts_with("\xEF\xBB\xBF")) rest.remove_prefix(3);  // UTF-8 BOM
 
@@ -149,6 +150,11 @@ WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::strin
     if (line.empty() || line.front() == '#') continue;
 
     const auto fields = split_fields(line);
+    if (fields.size() == 1 && line.find_first_of("\t; ") != std::string_view::npos) {
+      fail(name, line_no,
+           "expected 4 comma-separated fields, got 1 ('" + std::string(line) +
+               "'); separate the fields with commas, not tabs, semicolons or spaces");
+    }
     if (!seen_content) {
       seen_content = true;
       if (is_header(fields)) continue;
@@ -176,6 +182,12 @@ WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::strin
 
     const double t_s = v[0];
     const Vec3 p(v[1], v[2], v[3]);
+    if (waypoints.empty() && t_s < 0.0) {
+      // Motion starts at trajectory time 0, with the grab at the first row:
+      // a negative first time would put the reference part-way along the
+      // spline (away from that point, moving) when motion starts.
+      fail(name, line_no, "the first row's time " + num(t_s) + " s is negative; times start at 0 s or later");
+    }
     if (!waypoints.empty() && !(t_s > waypoints.back().t_s)) {
       fail(name, line_no,
            "time " + num(t_s) + " s is not after the previous row's " + num(waypoints.back().t_s) + " s (line " +
@@ -186,6 +198,7 @@ WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::strin
            "position " + position_text(p) + " is outside the workspace (" + axis_range_text(limits, axis) + ")");
     }
     waypoints.push_back({t_s, p});
+    row_lines.push_back(line_no);
     prev_line_no = line_no;
   }
 
@@ -195,6 +208,15 @@ WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::strin
 
   const double t_first = waypoints.front().t_s;
   const double t_last = waypoints.back().t_s;
+  // The check below samples every 1 ms: bound its work before it starts (a
+  // file in ms instead of s, or a stray 1e9, would take hours to check).
+  if (!(t_last - t_first <= kMaxWaypointSpan_s)) {
+    fail(name, prev_line_no,
+         "the rows span " + num4(t_last - t_first) + " s (t = " + num(t_first) + " .. " + num(t_last) +
+             " s), more than the " + num(kMaxWaypointSpan_s) + " s a trajectory file may last; times are in seconds");
+  }
+  std::vector<double> row_times;
+  for (const auto& w : waypoints) row_times.push_back(w.t_s);
   auto build = [&]() {
     try {
       return WaypointTrajectory(std::move(waypoints));
@@ -208,7 +230,14 @@ WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::strin
   if (!check.ok) {
     const double t = check.first_bad_time_s;
     const TrajectorySample s = trajectory.sample(t);
-    const std::string at = " at t = " + time3(t) + " s";
+    // The rows around t: the spline segment [t_k, t_k+1] that contains it;
+    // the error names the later row's line (the one to move in time).
+    const auto after = std::upper_bound(row_times.begin(), row_times.end(), t);
+    const std::size_t k1 =
+        std::clamp<std::size_t>(static_cast<std::size_t>(after - row_times.begin()), 1, row_times.size() - 1);
+    const std::size_t line = row_lines[k1];
+    const std::string at = " at t = " + time3(t) + " s (between the rows at lines " +
+                           std::to_string(row_lines[k1 - 1]) + " and " + std::to_string(line) + ")";
     const std::string_view reason = check.reason;
     // The worst value over the whole check grid, to tell how far off the file is.
     auto peak = [&](auto&& value) {
@@ -223,15 +252,16 @@ WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::strin
     };
     if (reason == "speed above limit") {
       const auto [v, tv] = peak([](const TrajectorySample& q) { return q.v_WD_mps.norm(); });
-      fail(name, "speed " + num4(s.v_WD_mps.norm()) + " m/s" + at + " exceeds max_speed_mps " +
-                     num(limits.max_speed_mps) + " (peak " + num4(v) + " m/s at t = " + time3(tv) +
-                     " s); space the waypoints further apart in time");
+      fail(name, line,
+           "speed " + num4(s.v_WD_mps.norm()) + " m/s" + at + " exceeds max_speed_mps " + num(limits.max_speed_mps) +
+               " (peak " + num4(v) + " m/s at t = " + time3(tv) + " s); space the waypoints further apart in time");
     }
     if (reason == "acceleration above limit") {
       const auto [a, ta] = peak([](const TrajectorySample& q) { return q.a_WD_mps2.norm(); });
-      fail(name, "acceleration " + num4(s.a_WD_mps2.norm()) + " m/s^2" + at + " exceeds max_accel_mps2 " +
-                     num(limits.max_accel_mps2) + " (peak " + num4(a) + " m/s^2 at t = " + time3(ta) +
-                     " s); space the waypoints further apart in time");
+      fail(name, line,
+           "acceleration " + num4(s.a_WD_mps2.norm()) + " m/s^2" + at + " exceeds max_accel_mps2 " +
+               num(limits.max_accel_mps2) + " (peak " + num4(a) + " m/s^2 at t = " + time3(ta) +
+               " s); space the waypoints further apart in time");
     }
     if (reason == "outside workspace" && check.axis >= 0) {
       const int i = check.axis;
@@ -239,11 +269,12 @@ WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::strin
       const auto [d, td] = peak([&](const TrajectorySample& q) {
         return std::max(lo - q.p_WD_m[i], q.p_WD_m[i] - hi);  // distance outside along the axis
       });
-      fail(name, "the spline between the waypoints leaves the workspace (" + axis_range_text(limits, i) + ")" + at +
-                     " and goes up to " + num4(d) + " m outside at t = " + time3(td) +
-                     " s; add waypoints or move them inwards");
+      fail(name, line,
+           "the spline between the waypoints leaves the workspace (" + axis_range_text(limits, i) + ")" + at +
+               " and goes up to " + num4(d) + " m outside at t = " + time3(td) +
+               " s; add waypoints or move them inwards");
     }
-    fail(name, "trajectory check failed" + at + ": " + std::string(reason));
+    fail(name, line, "trajectory check failed" + at + ": " + std::string(reason));
   }
   return trajectory;
 }

@@ -129,6 +129,10 @@ SimulatedRig::SimulatedRig(const RigConfig& cfg, PlantKind plant, std::span<CanB
   const Mat34 W = structure_matrix(cable_jacobian(model_, p_WG_start_m));
   const TensionResult hold = distribute_tensions(W, Vec3(0.0, 0.0, true_mass_kg * model_.gravity_mps2), ts);
   plant_->reset(p_WG_start_m, hold.tension_N);
+  FloorContact floor;
+  floor.enabled = true;
+  floor.z_m = cfg.sim.floor_z_m;
+  plant_->set_floor(floor);
   sensors_.reset(true_encoders());
   reported_ = true_encoders();
 
@@ -516,7 +520,14 @@ void SimulatedRig::step(std::int64_t now_ns, double dt_s) noexcept {
       airborne = true;
     }
   }
-  if (all_closed_loop() && airborne) {
+  // Brakes: a fitted brake holds its drum whenever its axis is disarmed.
+  std::array<bool, kNumCables> brake{};
+  for (std::size_t i = 0; i < kNumCables; ++i)
+    brake[i] = model_.winch[i].brake && axes_[i].st.state != AxisState::kClosedLoopControl;
+  plant_->set_brakes(brake);
+  // Once lifted off its support the grab hangs on the cables (and brakes),
+  // whatever the axes do: a disarmed winch without a brake lets it fall.
+  if (airborne) {
     if (std::isfinite(dt_s) && dt_s > 0.0) {
       plant_->advance(t_s, dt_s, torque_Nm, disturbance_);
       held_ = false;

@@ -6,6 +6,7 @@
 // next start).
 #include "sim/plant.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -57,6 +58,23 @@ void validate_common(const RigModel& model, const ModelError& err, const char* w
 
 }  // namespace
 
+Vec3 floor_force_N(const FloorContact& floor, double mass_kg, const Vec3& p, const Vec3& v) noexcept {
+  if (!floor.enabled) return Vec3::Zero();
+  const double depth_m = floor.z_m - p.z();
+  if (!(depth_m > 0.0)) return Vec3::Zero();
+  const double c = 2.0 * floor.damping_ratio * std::sqrt(floor.stiffness_N_per_m * mass_kg);
+  const double normal_N = std::max(0.0, floor.stiffness_N_per_m * depth_m - c * v.z());
+  Vec3 f(0.0, 0.0, normal_N);
+  // Sideways: viscous, capped at the Coulomb limit mu N.
+  const double speed = std::hypot(v.x(), v.y());
+  if (speed > 0.0) {
+    const double mag = std::min(floor.friction_damping_Ns_per_m * speed, floor.friction_coefficient * normal_N);
+    f.x() = -mag * v.x() / speed;
+    f.y() = -mag * v.y() / speed;
+  }
+  return f;
+}
+
 // ---------------------------------------------------------------------------
 // IdealPlant
 // ---------------------------------------------------------------------------
@@ -76,6 +94,22 @@ IdealPlant::IdealPlant(const RigModel& model, const ModelError& err, double max_
   gravity_mps2_ = model.gravity_mps2;
   max_substep_s_ = max_substep_s;
   mass_end_kg_ = base_mass_kg_;
+  ea_N_ = model.cable.axial_stiffness_N > 0.0 ? model.cable.axial_stiffness_N : 1e5;
+  cable_damping_ratio_ = model.cable.damping_ratio >= 0.0 ? model.cable.damping_ratio : 0.05;
+}
+
+void IdealPlant::set_brakes(const std::array<bool, kNumCables>& engaged) noexcept {
+  for (int i = 0; i < kNumCables; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    if (engaged[s] && !braked_[s]) {
+      // The tether keeps the length it has, carrying the tension it had.
+      const double len = std::sqrt((x_(0) - ax_(i)) * (x_(0) - ax_(i)) + (x_(1) - ay_(i)) * (x_(1) - ay_(i)) +
+                                   (x_(2) - az_(i)) * (x_(2) - az_(i)));
+      brake_length_m_(i) = len / (1.0 + std::max(0.0, tension_N_(i)) / ea_N_);
+    }
+    braked_[s] = engaged[s];
+    brake_free_(i) = engaged[s] ? 0.0 : 1.0;
+  }
 }
 
 void IdealPlant::reset(const Vec3& p_WG_m, const Vec4& initial_tension_N) {
@@ -94,18 +128,33 @@ void IdealPlant::reset(const Vec3& p_WG_m, const Vec4& initial_tension_N) {
 }
 
 IdealPlant::State IdealPlant::derivative(const State& x, const Vec4& tension_N, const Vec3& force_N,
-                                         double inv_mass_per_kg) const noexcept {
+                                         double inv_mass_per_kg, Vec4* tension_out) const noexcept {
   // A_i - q and |A_i - q|.
   const Eigen::Array4d dx = ax_ - x(0);
   const Eigen::Array4d dy = ay_ - x(1);
   const Eigen::Array4d dz = az_ - x(2);
+  const Eigen::Array4d len = (dx * dx + dy * dy + dz * dz).sqrt().max(kMinLength_m);
+  Eigen::Array4d tension = tension_N.array();
+  if (brake_free_.minCoeff() < 1.0) {
+    // Braked cables: elastic tethers k = EA / l_b, damped like the winch
+    // plant's cables, pulling only when stretched.
+    const Eigen::Array4d len_rate = -(dx * x(3) + dy * x(4) + dz * x(5)) / len;
+    const Eigen::Array4d lb = brake_length_m_.max(kMinUnstretched_m);
+    const double mass_kg = 1.0 / inv_mass_per_kg;
+    const Eigen::Array4d k = ea_N_ / lb;
+    const Eigen::Array4d raw = k * (len - lb) + 2.0 * cable_damping_ratio_ * (k * mass_kg).sqrt() * len_rate;
+    const Eigen::Array4d tether = raw.min(kSlackGate * (len - lb)).max(0.0);
+    tension = brake_free_ * tension + (1.0 - brake_free_) * tether;
+  }
   // T_i / L_i (near a pulley, |A_i - q| / L_i <= 1 keeps the force bounded by T_i).
-  const Eigen::Array4d w = tension_N.array() / (dx * dx + dy * dy + dz * dz).sqrt().max(kMinLength_m);
+  const Eigen::Array4d w = tension / len;
+  const Vec3 contact = floor_force_N(floor_, 1.0 / inv_mass_per_kg, x.head<3>(), x.tail<3>());
   State xd;
   xd.head<3>() = x.tail<3>();
-  xd(3) = ((w * dx).sum() + force_N.x()) * inv_mass_per_kg;
-  xd(4) = ((w * dy).sum() + force_N.y()) * inv_mass_per_kg;
-  xd(5) = ((w * dz).sum() + force_N.z()) * inv_mass_per_kg - gravity_mps2_;
+  xd(3) = ((w * dx).sum() + force_N.x() + contact.x()) * inv_mass_per_kg;
+  xd(4) = ((w * dy).sum() + force_N.y() + contact.y()) * inv_mass_per_kg;
+  xd(5) = ((w * dz).sum() + force_N.z() + contact.z()) * inv_mass_per_kg - gravity_mps2_;
+  if (tension_out != nullptr) *tension_out = tension.matrix();
   return xd;
 }
 
@@ -154,11 +203,14 @@ EncoderSample IdealPlant::encoders() const noexcept {
 
 PlantTruth IdealPlant::truth() const noexcept {
   PlantTruth t;
-  const State xd = derivative(x_, tension_N_, force_end_N_, 1.0 / mass_end_kg_);
+  Vec4 acting_N;
+  const State xd = derivative(x_, tension_N_, force_end_N_, 1.0 / mass_end_kg_, &acting_N);
   t.p_WG_m = x_.head<3>();
   t.v_WG_mps = x_.tail<3>();
   t.a_WG_mps2 = xd.tail<3>();
-  t.tension_N = tension_N_;
+  t.tension_N = acting_N;
+  t.floor_force_N = floor_force_N(floor_, mass_end_kg_, t.p_WG_m, t.v_WG_mps);
+  t.braked = braked_;
   const Eigen::Array4d dx = ax_ - x_(0), dy = ay_ - x_(1), dz = az_ - x_(2);
   t.cable_length_m = (dx * dx + dy * dy + dz * dz).sqrt().matrix();
   t.mass_kg = mass_end_kg_;
@@ -224,6 +276,15 @@ void WinchPlant::reset(const Vec3& p_WG_m, const Vec4& initial_tension_N) {
   mass_end_kg_ = base_mass_kg_;
 }
 
+void WinchPlant::set_brakes(const std::array<bool, kNumCables>& engaged) noexcept {
+  for (int i = 0; i < kNumCables; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    if (engaged[s]) x_(10 + i) = 0.0;  // the drum stops where it is
+    braked_[s] = engaged[s];
+    brake_free_(i) = engaged[s] ? 0.0 : 1.0;
+  }
+}
+
 Vec4 WinchPlant::unstretched_length_m() const noexcept {
   return (l0_m_ + radius_m_ * x_.segment<4>(6).array()).max(kMinUnstretched_m).matrix();
 }
@@ -252,15 +313,17 @@ WinchPlant::State WinchPlant::derivative(const State& x, const Eigen::Array4d& d
   const Eigen::Array4d tension = raw.min(kSlackGate * stretch).max(0.0);
   const Eigen::Array4d w = tension * inv_len;  // force on the grab: -T_i e_i / L_i
   const double inv_m = 1.0 / mass_kg;
+  const Vec3 contact = floor_force_N(floor_, mass_kg, x.head<3>(), x.segment<3>(3));
   State xd;
   xd(0) = vx;
   xd(1) = vy;
   xd(2) = vz;
-  xd(3) = (force_N.x() - (w * ex).sum()) * inv_m;
-  xd(4) = (force_N.y() - (w * ey).sum()) * inv_m;
-  xd(5) = (force_N.z() - (w * ez).sum()) * inv_m - gravity_mps2_;
-  xd.segment<4>(6) = omega;
-  xd.segment<4>(10) = (tension * radius_m_ + drive_Nm - friction_Nms_ * omega) * inv_inertia_;
+  xd(3) = (force_N.x() + contact.x() - (w * ex).sum()) * inv_m;
+  xd(4) = (force_N.y() + contact.y() - (w * ey).sum()) * inv_m;
+  xd(5) = (force_N.z() + contact.z() - (w * ez).sum()) * inv_m - gravity_mps2_;
+  // A braked drum is locked: no rate, no acceleration.
+  xd.segment<4>(6) = omega * brake_free_;
+  xd.segment<4>(10) = (tension * radius_m_ + drive_Nm - friction_Nms_ * omega) * inv_inertia_ * brake_free_;
   if (eval != nullptr) {
     eval->tension_N = tension;
     eval->length_m = len;
@@ -317,6 +380,8 @@ PlantTruth WinchPlant::truth() const noexcept {
   t.cable_length_m = ev.length_m.matrix();
   t.mass_kg = mass_end_kg_;
   t.external_force_N = force_end_N_;
+  t.floor_force_N = floor_force_N(floor_, mass_end_kg_, t.p_WG_m, t.v_WG_mps);
+  t.braked = braked_;
   return t;
 }
 

@@ -34,14 +34,33 @@
 
 namespace cdpr {
 
+// The floor under the grab (sim only): a stiff spring, critically damped for
+// the nominal mass, that only pushes up; sideways a viscous friction capped
+// at friction_coefficient times the normal force (Coulomb). Off by default:
+// the paper's experiment has no floor.
+struct FloorContact {
+  bool enabled = false;
+  double z_m = 0.0;
+  double stiffness_N_per_m = 1e5;
+  double damping_ratio = 1.0;
+  double friction_coefficient = 0.5;
+  double friction_damping_Ns_per_m = 200.0;
+};
+
+// Contact force on a grab at p moving at v (zero above the floor).
+[[nodiscard]] Vec3 floor_force_N(const FloorContact& floor, double mass_kg, const Vec3& p_WG_m,
+                                 const Vec3& v_WG_mps) noexcept;
+
 struct PlantTruth {
   Vec3 p_WG_m = Vec3::Zero();
   Vec3 v_WG_mps = Vec3::Zero();
-  Vec3 a_WG_mps2 = Vec3::Zero();         // at the end of the last advance()
-  Vec4 tension_N = Vec4::Zero();         // tensions acting on the grab now
-  Vec4 cable_length_m = Vec4::Zero();    // geometric |p_WG - A_i|
-  double mass_kg = 0.0;                  // true mass now (payload included)
-  Vec3 external_force_N = Vec3::Zero();  // d.force_N at the end of the last advance()
+  Vec3 a_WG_mps2 = Vec3::Zero();          // at the end of the last advance()
+  Vec4 tension_N = Vec4::Zero();          // tensions acting on the grab now
+  Vec4 cable_length_m = Vec4::Zero();     // geometric |p_WG - A_i|
+  double mass_kg = 0.0;                   // true mass now (payload included)
+  Vec3 external_force_N = Vec3::Zero();   // d.force_N at the end of the last advance()
+  Vec3 floor_force_N = Vec3::Zero();      // contact force of the floor now
+  std::array<bool, kNumCables> braked{};  // winch brakes engaged
 };
 
 class Plant {
@@ -61,6 +80,18 @@ class Plant {
   // TRUE motor turns and turn rates now (no quantisation: see SensorModel).
   [[nodiscard]] virtual EncoderSample encoders() const noexcept = 0;
   [[nodiscard]] virtual PlantTruth truth() const noexcept = 0;
+
+  // Winch brakes: engaging one locks its drum where it is (the winch plant:
+  // drum at rest; the ideal plant: the cable becomes an elastic tether of
+  // its present length, EA from the model, that only pulls), and its motor
+  // torque no longer acts. Releasing frees the drum.
+  virtual void set_brakes(const std::array<bool, kNumCables>& engaged) noexcept = 0;
+  void set_floor(const FloorContact& floor) noexcept { floor_ = floor; }
+  [[nodiscard]] const FloorContact& floor() const noexcept { return floor_; }
+
+ protected:
+  FloorContact floor_{};
+  std::array<bool, kNumCables> braked_{};
 };
 
 class IdealPlant final : public Plant {
@@ -73,11 +104,13 @@ class IdealPlant final : public Plant {
   void advance(double t_s, double period_s, const Vec4& motor_torque_Nm, const Disturbance& d) noexcept override;
   [[nodiscard]] EncoderSample encoders() const noexcept override;
   [[nodiscard]] PlantTruth truth() const noexcept override;
+  void set_brakes(const std::array<bool, kNumCables>& engaged) noexcept override;
 
  private:
   using State = Eigen::Matrix<double, 6, 1>;  // q (3), v (3)
-  [[nodiscard]] State derivative(const State& x, const Vec4& tension_N, const Vec3& force_N,
-                                 double inv_mass_per_kg) const noexcept;
+  // tension_out: the tensions acting at x (commanded, or a braked tether's).
+  [[nodiscard]] State derivative(const State& x, const Vec4& tension_N, const Vec3& force_N, double inv_mass_per_kg,
+                                 Vec4* tension_out = nullptr) const noexcept;
 
   Eigen::Array4d ax_, ay_, az_;  // pulley exit points, per coordinate
   std::array<WinchParams, kNumCables> winch_{};
@@ -87,8 +120,12 @@ class IdealPlant final : public Plant {
   double max_substep_s_;
 
   State x_ = State::Zero();
-  Vec4 length0_m_ = Vec4::Zero();  // L_i(q0): encoder zero
-  Vec4 tension_N_ = Vec4::Zero();  // acting now
+  Vec4 length0_m_ = Vec4::Zero();                           // L_i(q0): encoder zero
+  Vec4 tension_N_ = Vec4::Zero();                           // commanded (acting unless braked)
+  Eigen::Array4d brake_length_m_ = Eigen::Array4d::Zero();  // a braked tether's unstretched length
+  Eigen::Array4d brake_free_ = Eigen::Array4d::Ones();      // 1: free, 0: braked
+  double ea_N_;
+  double cable_damping_ratio_;
   Vec3 force_end_N_ = Vec3::Zero();
   double mass_end_kg_;
   NoiseMemo noise_memo_{};
@@ -105,6 +142,7 @@ class WinchPlant final : public Plant {
   void advance(double t_s, double period_s, const Vec4& motor_torque_Nm, const Disturbance& d) noexcept override;
   [[nodiscard]] EncoderSample encoders() const noexcept override;
   [[nodiscard]] PlantTruth truth() const noexcept override;
+  void set_brakes(const std::array<bool, kNumCables>& engaged) noexcept override;
 
   // Drum angles (pay-out sense, rad) and rates, for tests and logs.
   [[nodiscard]] Vec4 drum_angle_rad() const noexcept { return x_.segment<4>(6); }
@@ -136,7 +174,8 @@ class WinchPlant final : public Plant {
 
   State x_ = State::Zero();
   Eigen::Array4d l0_m_ = Eigen::Array4d::Zero();
-  Eigen::Array4d drive_Nm_ = Eigen::Array4d::Zero();  // drum torque of the last advance
+  Eigen::Array4d drive_Nm_ = Eigen::Array4d::Zero();    // drum torque of the last advance
+  Eigen::Array4d brake_free_ = Eigen::Array4d::Ones();  // 1: free drum, 0: braked (locked)
   Vec3 force_end_N_ = Vec3::Zero();
   double mass_end_kg_;
   NoiseMemo noise_memo_{};

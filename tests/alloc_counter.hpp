@@ -3,9 +3,12 @@
 // Include in exactly one translation unit of a test executable (each
 // tests/<module>/test_*.cpp is its own executable). In normal builds it
 // replaces glibc's malloc family itself, so every allocation counts: operator
-// new, Eigen, std containers and C code alike. ASan/UBSan builds own malloc;
-// there it replaces the global operator new/delete instead (C++ allocations
-// only), so the same tests still run and still fail on a C++ allocation.
+// new, Eigen, std containers and C code alike. ASan/UBSan and TSan builds own
+// malloc (a replacement would hand the sanitizer memory it never saw
+// allocated); there it replaces the global operator new/delete instead (C++
+// allocations only), so the same tests still run and still fail on a C++
+// allocation. CMake defines CDPR_SANITIZED in those builds; a TSan build
+// without it (gcc's __SANITIZE_THREAD__, clang's __has_feature) is detected here.
 //
 //   cdpr::testing::AllocationWindow w;   // starts counting
 //   ... code under test ...
@@ -16,6 +19,16 @@
 #include <cstddef>
 #include <cstdlib>
 #include <new>
+
+#if !defined(CDPR_SANITIZED)
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+#define CDPR_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer) || __has_feature(address_sanitizer)
+#define CDPR_SANITIZED 1
+#endif
+#endif
+#endif
 
 namespace cdpr::testing {
 

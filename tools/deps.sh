@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages the build, the tests, the plots and the
-# loop-timing benchmark (rt-tests: cyclictest) need,
-# only those that are missing. Sourced by tools/quickstart.sh and tools/test.sh.
+# Installs the Debian 12 packages the build, the tests, the plots, the
+# loop-timing benchmark (rt-tests: cyclictest), the candump log check
+# (can-utils: log2asc) and the fuzz targets (clang-14; libFuzzer and clang's
+# sanitizer runtimes are in libclang-rt-14-dev) need, only those that are
+# missing. Sourced by tools/quickstart.sh, tools/test.sh and tools/fuzz.sh.
 set -euo pipefail
 
 CDPR_DEB_PACKAGES=(
@@ -10,6 +12,8 @@ CDPR_DEB_PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-matplotlib
   rt-tests
+  can-utils
+  clang-14 libclang-rt-14-dev
 )
 
 cdpr_install_deps() {

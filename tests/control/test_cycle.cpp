@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "control/cycle.hpp"
 #include "control/kinematics.hpp"
@@ -127,6 +128,74 @@ TEST_F(CycleTest, InconsistentLengthsAreFlaggedButGiveAFiniteEstimate) {
   EXPECT_EQ(cycle.update(ref, 1e-3), Fault::kFkInconsistent);
   EXPECT_TRUE(cycle.telemetry().p_WG_est_m.allFinite());
   EXPECT_GT(cycle.telemetry().fk_residual_m, 1e-2);
+}
+
+// observe(): the estimator without the law, for recorded runs.
+
+TEST_F(CycleTest, ObserveWithTheCommandedTensionsGivesTheSameEstimatesAsUpdate) {
+  // One cycle runs the law; a second is given only the encoders and, one
+  // period later, the tensions the first commanded (as a bus log has them).
+  const std::unique_ptr<Controller> law = make_controller(ControllerKind::kDoNftsmc, model_, gains_);
+  const std::unique_ptr<Controller> replayed = make_controller(ControllerKind::kDoNftsmc, model_, gains_);
+  ControlCycle a(model_, *law, CycleSettings{});
+  ControlCycle b(model_, *replayed, CycleSettings{});
+  const double dt = 1e-3;
+  const EncoderSample at_home = encoders_for(model_, home_, home_, Vec3::Zero());
+  a.home(at_home, home_);
+  b.home(at_home, home_);
+  Vec4 commanded = Vec4::Zero();
+  for (int k = 0; k < 400; ++k) {
+    const double t = k * dt;
+    const Vec3 p = home_ + Vec3(0.2 * std::sin(3.0 * t), 0.1 * std::sin(2.0 * t), 0.05 * (1.0 - std::cos(t)));
+    const Vec3 v(0.6 * std::cos(3.0 * t), 0.2 * std::cos(2.0 * t), 0.05 * std::sin(t));
+    const EncoderSample enc = encoders_for(model_, home_, p, v);
+    TrajectorySample ref;
+    ref.p_WD_m = home_ + Vec3(0.01, 0.0, 0.0);
+    a.read(enc);
+    (void)a.update(ref, dt);
+    b.read(enc);
+    const CycleTelemetry& tb = b.observe(commanded, dt);
+    ASSERT_EQ(tb.fault, Fault::kNone);
+    const CycleTelemetry& ta = a.telemetry();
+    EXPECT_TRUE(CompareMatrices(tb.p_WG_est_m, ta.p_WG_est_m, 0.0)) << k;
+    EXPECT_TRUE(CompareMatrices(tb.v_WG_est_mps, ta.v_WG_est_mps, 0.0)) << k;
+    EXPECT_TRUE(CompareMatrices(tb.law.d_hat_N, ta.law.d_hat_N, 1e-12)) << k;
+    EXPECT_TRUE(CompareMatrices(tb.tension_cmd_N, commanded, 0.0)) << k;
+    commanded = ta.tension_cmd_N;
+  }
+  EXPECT_GT(a.telemetry().law.d_hat_N.norm(), 0.1);  // the comparison was not between zeros
+}
+
+TEST_F(CycleTest, ObserveAtRestWithoutTensionEstimatesTheWeightAsTheDisturbance) {
+  // A grab resting on its support with slack cables: the support carries m g,
+  // which the observer sees as an upward disturbance (d on the right of
+  // M q'' + G0 = tau + d) after a few time constants m / rho.
+  const std::unique_ptr<Controller> c = make_controller(ControllerKind::kDoNftsmc, model_, gains_);
+  ControlCycle cycle(model_, *c, CycleSettings{});
+  const EncoderSample at_home = encoders_for(model_, home_, home_, Vec3::Zero());
+  cycle.home(at_home, home_);
+  for (int k = 0; k < 2000; ++k) {
+    cycle.read(at_home);
+    ASSERT_EQ(cycle.observe(Vec4::Zero(), 1e-3).fault, Fault::kNone);
+  }
+  EXPECT_TRUE(
+      CompareMatrices(cycle.telemetry().law.d_hat_N, Vec3(0.0, 0.0, model_.mass_kg * model_.gravity_mps2), 1e-6));
+}
+
+TEST_F(CycleTest, ObserveRefusesBadTensionsAndTimeStepsWithoutPoisoningTheObserver) {
+  const std::unique_ptr<Controller> c = make_controller(ControllerKind::kDoNftsmc, model_, gains_);
+  ControlCycle cycle(model_, *c, CycleSettings{});
+  const EncoderSample at_home = encoders_for(model_, home_, home_, Vec3::Zero());
+  cycle.home(at_home, home_);
+  cycle.read(at_home);
+  (void)cycle.observe(Vec4::Zero(), 1e-3);
+  Vec4 nan_tension = Vec4::Constant(1.0);
+  nan_tension(2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(cycle.observe(nan_tension, 1e-3).fault, Fault::kNonFiniteInput);
+  EXPECT_EQ(cycle.observe(Vec4::Zero(), 0.0).fault, Fault::kBadTimeStep);
+  EXPECT_EQ(cycle.observe(Vec4::Zero(), 1e-3).fault, Fault::kNone);
+  EXPECT_TRUE(cycle.telemetry().law.d_hat_N.allFinite());
+  EXPECT_TRUE(cycle.telemetry().p_WG_est_m.allFinite());
 }
 
 }  // namespace

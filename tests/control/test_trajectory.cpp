@@ -524,5 +524,29 @@ TEST(StopProfile, PlanAndSampleAllocateNothing) {
   EXPECT_TRUE(s.p_WD_m.allFinite());
 }
 
+TEST(MoveProfile, GoesFromRestToRestWithinThePeakSpeed) {
+  MoveProfile move;
+  const Vec3 a(1.0, 2.0, 1.5), b(0.0, 0.0, 0.0);
+  move.plan(a, b, 0.5, 1.0);
+  EXPECT_NEAR(move.duration_s(), 1.875 * (b - a).norm() / 0.5, 1e-12);
+  EXPECT_TRUE(CompareMatrices(move.sample(0.0).p_WD_m, a, 0.0));
+  EXPECT_TRUE(CompareMatrices(move.sample(move.duration_s()).p_WD_m, b, 1e-12));
+  EXPECT_TRUE(CompareMatrices(move.sample(move.duration_s() + 5).v_WD_mps, Vec3::Zero(), 0.0));
+  double peak = 0.0;
+  const int n = 2000;
+  for (int i = 0; i <= n; ++i) {
+    const double t = move.duration_s() * i / n;
+    const TrajectorySample s = move.sample(t);
+    peak = std::max(peak, s.v_WD_mps.norm());
+    if (i > 0 && i < n) {  // velocity is the derivative of position
+      const Vec3 fd = (move.sample(t + 1e-6).p_WD_m - move.sample(t - 1e-6).p_WD_m) / 2e-6;
+      EXPECT_TRUE(CompareMatrices(s.v_WD_mps, fd, 1e-6)) << t;
+    }
+  }
+  EXPECT_NEAR(peak, 0.5, 1e-3);
+  move.plan(a, a + Vec3(0, 0, 0.01), 0.5, 1.0);
+  EXPECT_DOUBLE_EQ(move.duration_s(), 1.0);  // a short move takes the minimum time
+}
+
 }  // namespace
 }  // namespace cdpr

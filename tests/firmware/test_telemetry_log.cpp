@@ -21,14 +21,8 @@
 #include "firmware/telemetry_log.hpp"
 #include "firmware/telemetry_ring.hpp"
 
-// ThreadSanitizer owns malloc: alloc_counter's malloc replacement would hand
-// TSan memory it never saw allocated (and bypass its free), so under TSan it
-// takes the same path as under ASan (CDPR_SANITIZED): it replaces operator
-// new/delete instead and the allocation tests still count C++ allocations.
-#if defined(__SANITIZE_THREAD__) && !defined(CDPR_SANITIZED)
-#define CDPR_SANITIZED 1
-#endif
-// Last: it replaces malloc, whose declarations the headers above bring in.
+// Last: it replaces malloc, whose declarations the headers above bring in
+// (under TSan, as under ASan, it replaces operator new/delete instead).
 #include "alloc_counter.hpp"
 
 namespace cdpr {

@@ -69,5 +69,8 @@ printf 't_s,x_m,y_m,z_m\n0,0,0,1\n0,1,0,1\n' > "$out/nonmonotonic.csv"
 expect_refusal "a trajectory with non-increasing time" "nonmonotonic.csv" --config config/paper.yaml --sim \
   --trajectory "$out/nonmonotonic.csv"
 
+expect_refusal "paper-smooth on a rig whose speed limit it breaks" "trajectory refused before any motion" \
+  --config config/realistic.yaml --sim --scenario paper-smooth
+
 if [ $fails -ne 0 ]; then echo "$fails check(s) failed"; exit 1; fi
 echo "all passed"

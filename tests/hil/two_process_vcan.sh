@@ -30,11 +30,14 @@ if ! /usr/bin/python3 -c 'import socket; socket.socket(socket.AF_CAN, socket.SOC
   runner=(tools/vcan-vm --timeout 240 --share "$out" --share "$src" --)
 fi
 "${runner[@]}" sh -c "
-  '$bin/winchsim' serve --config config/paper.yaml --can vcan0,vcan1 --duration 20 --truth-log '$out/truth.csv' > '$out/serve.txt' 2>&1 &
+  '$bin/winchsim' serve --config config/paper.yaml --can vcan0,vcan1 --duration 60 --truth-log '$out/truth.csv' > '$out/serve.txt' 2>&1 &
+  serve=\$!
   sleep 1
   '$bin/winchctl' --config config/paper.yaml --gains config/gains/tuned.yaml --can vcan0,vcan1 --rate $rate \
       --scenario paper-smooth --duration $duration --metrics '$out/fw.json' --log '$out/fw.csv' > '$out/fw.txt' 2>&1
   echo \$? > '$out/fw.exit'
+  sleep 0.5
+  kill -TERM \$serve
   wait
 "
 echo "--- winchctl"; grep -E '^state|load' "$out/fw.txt" || true

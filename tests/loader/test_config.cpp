@@ -272,6 +272,56 @@ TEST(RigConfig, CanSectionSetsBusesDrivesByBusNameAndPeriods) {
   EXPECT_EQ(cfg.can.watchdog_timeout_s, 0.0);
 }
 
+TEST(RigConfig, SafetySectionBrakesAndFloorAreRead) {
+  const RigConfig cfg = parse_rig_config(rig_plus("  winches: {brake: [true, false, true, true]}\n"
+                                                  "safety:\n"
+                                                  "  landing_m: [1.0, -0.5, 0.0]\n"
+                                                  "  landing_speed_mps: 0.3\n"
+                                                  "  encoder_bridge_cycles: 7\n"
+                                                  "  open_loop_hold_s: 0.2\n"
+                                                  "  rx_overflow_max: 5\n"
+                                                  "sim:\n"
+                                                  "  floor_z_m: -0.25\n"),
+                                         "safety.yaml");
+  EXPECT_TRUE(cfg.safety.landing_set);
+  EXPECT_EQ(landing_pose_m(cfg), Vec3(1.0, -0.5, 0.0));
+  EXPECT_EQ(cfg.safety.landing_speed_mps, 0.3);
+  EXPECT_EQ(cfg.safety.encoder_bridge_cycles, 7);
+  EXPECT_EQ(cfg.safety.open_loop_hold_s, 0.2);
+  EXPECT_EQ(cfg.safety.rx_overflow_max, 5u);
+  EXPECT_EQ(cfg.sim.floor_z_m, -0.25);
+  EXPECT_TRUE(cfg.model.winch[0].brake);
+  EXPECT_FALSE(cfg.model.winch[1].brake);
+  // Defaults: no brakes, landing below home on the workspace floor.
+  const RigConfig d = parse_rig_config(kMinimal, "d.yaml");
+  EXPECT_FALSE(d.model.winch[0].brake);
+  EXPECT_EQ(landing_pose_m(d), Vec3(d.model.p_WHome.x(), d.model.p_WHome.y(), d.model.workspace_min_m.z()));
+}
+
+TEST(RigConfig, SafetyValuesOutOfRangeAreRefusedNamingTheKey) {
+  const struct {
+    const char* section;
+    const char* key;
+  } bad[] = {
+      {"safety:\n  landing_m: [0, 0, 9]\n", "safety.landing_m"},  // above the workspace
+      {"safety:\n  landing_speed_mps: 0\n", "safety.landing_speed_mps"},
+      {"safety:\n  speed_margin: 0.5\n", "safety.speed_margin"},
+      {"safety:\n  encoder_bridge_cycles: -1\n", "safety.encoder_bridge_cycles"},
+      {"safety:\n  overrun_periods: 0\n", "safety.overrun_periods"},
+      {"safety:\n  landing_m: [0, 0]\n", "safety.landing_m"},
+      {"safety:\n  unknown_key: 1\n", "safety.unknown_key"},
+  };
+  for (const auto& b : bad) {
+    try {
+      (void)parse_rig_config(plus(b.section), "s.yaml");
+      ADD_FAILURE() << "accepted: " << b.section;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("s.yaml"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(b.key), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(RigConfig, CanSectionWithOneBusAndDrivesOnItIsValid) {
   const RigConfig cfg = parse_rig_config(plus("can:\n"
                                               "  buses: [{name: only, bitrate_bps: 250000}]\n"
@@ -375,6 +425,22 @@ std::vector<BadCase> bad_cases() {
       {"UnknownTopLevelSection", plus("control: {}\n"), "control", "unknown key"},
       {"UnknownControllerLaw", plus("controllers: {smc: {}}\n"), "controllers.smc", "unknown key"},
       {"DuplicateKey", rig_plus("  mass_kg: 2.0\n"), "rig.mass_kg", "duplicate key"},
+      {"DuplicateKeyInAFlowMap", with("{min_N: 0.1, max_N: 1000}", "{min_N: 0.1, max_N: 1000, min_N: 0.2}"),
+       "rig.tension.min_N", "duplicate key (got min_N)"},
+      {"DuplicateTopLevelSection", plus("sim: {}\nsim: {substep_s: 1.0e-4}\n"), "sim", "duplicate key"},
+      {"DuplicateRigSection", kMinimal + "rig: {mass_kg: 2}\n", "rig", "duplicate key"},
+      {"DuplicateWinchKey", rig_plus("  winches: {gear_ratio: 2, gear_ratio: 3}\n"), "rig.winches.gear_ratio",
+       "duplicate key"},
+      {"MissingTensionSection", with("  tension: {min_N: 0.1, max_N: 1000}\n", ""), "rig.tension",
+       "missing required key"},
+      {"MissingTensionMin", with("{min_N: 0.1, max_N: 1000}", "{max_N: 1000}"), "rig.tension.min_N",
+       "missing required key (got keys max_N)"},
+      {"CanDriveMissingNodeId",
+       plus("can: {drives: [{bus: A}, {node_id: 1, bus: A}, {node_id: 2, bus: B}, {node_id: 3, bus: B}]}\n"),
+       "can.drives[0].node_id", "missing required key"},
+      {"SecondYamlDocumentIgnoredByOthers", kMinimal + "---\nrig: {mass_kg: 2}\n", "line 6",
+       "a second YAML document (after '---'); a config file is one document (got 2 documents)"},
+      {"KeyThatIsASequence", plus("? [a, b]\n: 1\n"), "(top level)", "keys must be plain names (got a sequence of 2)"},
       // Types, lengths, finiteness.
       {"PulleyListOfThree", pulleys("[[-5, -2.5, 5], [5, -2.5, 5], [5, 2.5, 5]]"), "rig.pulleys_m",
        "expected a sequence of 4 pulleys [x, y, z] (A1..A4) (got a sequence of 3)"},
@@ -391,6 +457,55 @@ std::vector<BadCase> bad_cases() {
       {"NanMass", with("mass_kg: 1.0", "mass_kg: .nan"), "rig.mass_kg", "must be a finite number (got .nan)"},
       {"InfiniteCoordinate", pulleys("[[-.inf, -2.5, 5], [5, -2.5, 5], [5, 2.5, 5], [-5, 2.5, 5]]"),
        "rig.pulleys_m[0][0]", "must be a finite number"},
+      {"SequenceWhereNumberExpected", with("mass_kg: 1.0", "mass_kg: [1.0]"), "rig.mass_kg",
+       "expected a number (got a sequence of 1)"},
+      {"MapWhereNumberExpected", rig_plus("  gravity_mps2: {g: 9.8}\n"), "rig.gravity_mps2",
+       "expected a number (got a map)"},
+      {"BoolWhereNumberExpected", with("mass_kg: 1.0", "mass_kg: true"), "rig.mass_kg", "expected a number (got true)"},
+      {"StrTaggedNumber", with("mass_kg: 1.0", "mass_kg: !!str 1.0"), "rig.mass_kg",
+       "expected a number, not a value tagged !!str (got 1.0)"},
+      {"CustomTaggedNumber", with("mass_kg: 1.0", "mass_kg: !kg 1.0"), "rig.mass_kg",
+       "expected a number, not a value tagged !kg (got 1.0)"},
+      {"HexNumber", with("mass_kg: 1.0", "mass_kg: 0x10"), "rig.mass_kg", "expected a number (got 0x10)"},
+      {"OverflowingNumber", with("max_N: 1000", "max_N: 1e999"), "rig.tension.max_N",
+       "number out of the range of a double (got 1e999)"},
+      {"NumberWhereMapExpected", rig_plus("  workspace: 5\n"), "rig.workspace", "expected a map (got 5)"},
+      {"SequenceWhereMapExpected", with("{min_N: 0.1, max_N: 1000}", "[0.1, 1000]"), "rig.tension",
+       "expected a map (got a sequence of 2)"},
+      {"ControllersNotAMap", plus("controllers: [pd]\n"), "controllers", "expected a map (got a sequence of 1)"},
+      {"StringWhereVectorExpected", rig_plus("  home_m: centre\n"), "rig.home_m",
+       "expected a sequence of 3 numbers [x, y, z] (got centre)"},
+      {"VectorOfFour", rig_plus("  home_m: [0, 0, 1, 0]\n"), "rig.home_m",
+       "expected 3 numbers [x, y, z] (got a sequence of 4)"},
+      {"SequenceWhereStringExpected", rig_plus("  name: [a, b]\n"), "rig.name",
+       "expected a string (got a sequence of 2)"},
+      {"WinchesNotAMapOrList", rig_plus("  winches: 5\n"), "rig.winches",
+       "expected one map for all winches or a sequence of 4 maps (A1..A4) (got 5)"},
+      {"IntegerWhereBoolExpected", plus("sim: {sensors: {quantise_encoders: 1}}\n"), "sim.sensors.quantise_encoders",
+       "expected true or false (got 1)"},
+      {"YamlOneOneYesIsNotABool", plus("sim: {sensors: {quantise_encoders: yes}}\n"), "sim.sensors.quantise_encoders",
+       "expected true or false (got yes)"},
+      {"QuotedBool", plus("sim: {sensors: {quantise_encoders: \"true\"}}\n"), "sim.sensors.quantise_encoders",
+       "expected true or false (got \"true\")"},
+      {"StrTaggedBool", plus("sim: {sensors: {quantise_encoders: !!str true}}\n"), "sim.sensors.quantise_encoders",
+       "expected true or false (got true)"},
+      {"NanLimitCapitalised", rig_plus("  limits: {max_speed_mps: .NaN}\n"), "rig.limits.max_speed_mps",
+       "must be a finite number (got .NaN)"},
+      {"PlainNanWord", with("mass_kg: 1.0", "mass_kg: nan"), "rig.mass_kg", "must be a finite number (got nan)"},
+      {"InfiniteTensionMax", with("max_N: 1000", "max_N: .inf"), "rig.tension.max_N",
+       "must be a finite number (got .inf)"},
+      {"PlusInfiniteAccelLimit", rig_plus("  limits: {max_accel_mps2: +.inf}\n"), "rig.limits.max_accel_mps2",
+       "must be a finite number (got +.inf)"},
+      {"NegativeInfiniteWorkspace", rig_plus("  workspace: {min_m: [-.inf, -2, 0], max_m: [4, 2, 4]}\n"),
+       "rig.workspace.min_m[0]", "must be a finite number (got -.inf)"},
+      {"InfiniteHome", rig_plus("  home_m: [0, 0, .Inf]\n"), "rig.home_m[2]", "must be a finite number (got .Inf)"},
+      {"NanWinchValueInAList", rig_plus("  winches: {drum_radius_m: [0.02, .nan, 0.02, 0.02]}\n"),
+       "rig.winches.drum_radius_m[1]", "must be a finite number (got .nan)"},
+      {"NanGain", plus("controllers: {pd: {kd_per_s: .nan}}\n"), "controllers.pd.kd_per_s",
+       "must be a finite number (got .nan)"},
+      {"NanSimSubstep", plus("sim: {substep_s: .nan}\n"), "sim.substep_s", "must be a finite number"},
+      {"InfiniteCanTimeout", plus("can: {heartbeat_timeout_s: .inf}\n"), "can.heartbeat_timeout_s",
+       "must be a finite number (got .inf)"},
       // Rig values.
       {"NegativeMass", with("mass_kg: 1.0", "mass_kg: -1"), "rig.mass_kg", "must be > 0 (got -1)"},
       {"ZeroMass", with("mass_kg: 1.0", "mass_kg: 0"), "rig.mass_kg", "must be > 0 (got 0)"},
@@ -400,12 +515,42 @@ std::vector<BadCase> bad_cases() {
        "must be > rig.tension.min_N = 0.1 (got 0.05)"},
       {"TensionReferenceAboveMax", with("max_N: 1000", "max_N: 1000, reference_N: 2000"), "rig.tension.reference_N",
        "must be in [min_N, max_N] = [0.1, 1000]"},
+      {"TensionMaxZero", with("max_N: 1000", "max_N: 0"), "rig.tension.max_N", "must be > 0 (got 0)"},
+      {"TensionMaxNegative", with("max_N: 1000", "max_N: -1000"), "rig.tension.max_N", "must be > 0 (got -1000)"},
+      {"TensionMinNegative", with("min_N: 0.1", "min_N: -0.1"), "rig.tension.min_N", "must be > 0 (got -0.1)"},
+      {"TensionMaxEqualToMin", with("max_N: 1000", "max_N: 0.1"), "rig.tension.max_N",
+       "must be > rig.tension.min_N = 0.1 (got 0.1)"},
+      {"TensionReferenceZero", with("max_N: 1000", "max_N: 1000, reference_N: 0"), "rig.tension.reference_N",
+       "must be > 0 (got 0)"},
+      {"TensionReferenceBelowMin", with("max_N: 1000", "max_N: 1000, reference_N: 0.05"), "rig.tension.reference_N",
+       "must be in [min_N, max_N] = [0.1, 1000] (got 0.05)"},
+      {"TensionReferenceDefaultAboveMax", with("max_N: 1000", "max_N: 4"), "rig.tension.reference_N",
+       "must be in [min_N, max_N] = [0.1, 4] (default value: rig.tension.reference_N is not set in the file) (got 5)"},
+      {"NegativeGravity", rig_plus("  gravity_mps2: -9.8\n"), "rig.gravity_mps2", "must be > 0 (got -9.8)"},
+      {"SpeedLimitNegative", rig_plus("  limits: {max_speed_mps: -1}\n"), "rig.limits.max_speed_mps",
+       "must be > 0 (got -1)"},
+      {"AccelLimitZero", rig_plus("  limits: {max_accel_mps2: 0}\n"), "rig.limits.max_accel_mps2",
+       "must be > 0 (got 0)"},
       {"PulleysAtDifferentHeights", pulleys("[[-5, -2.5, 5], [5, -2.5, 5], [5, 2.5, 4.5], [-5, 2.5, 5]]"),
        "rig.pulleys_m[2][2]", "same height"},
       {"PulleyHeightOffByAMicrometre", pulleys("[[-5, -2.5, 5], [5, -2.5, 5], [5, 2.5, 5], [-5, 2.5, 5.000001]]"),
        "rig.pulleys_m[3][2]", "same height"},
       {"PulleysBelowWorkspaceTop", pulleys("[[-5, -2.5, 3], [5, -2.5, 3], [5, 2.5, 3], [-5, 2.5, 3]]"),
        "rig.workspace.max_m[2]", "below the pulley height 3 m"},
+      {"PulleysAtTheWorkspaceTop", pulleys("[[-5, -2.5, 4], [5, -2.5, 4], [5, 2.5, 4], [-5, 2.5, 4]]"),
+       "rig.workspace.max_m[2]",
+       "workspace top must be below the pulley height 4 m (default value: rig.workspace.max_m is not set in the file) "
+       "(got 4)"},
+      {"PulleysOnTheFloor", pulleys("[[-5, -2.5, 0], [5, -2.5, 0], [5, 2.5, 0], [-5, 2.5, 0]]"),
+       "rig.workspace.max_m[2]", "workspace top must be below the pulley height 0 m"},
+      {"PulleysBelowTheFloor", pulleys("[[-5, -2.5, -1], [5, -2.5, -1], [5, 2.5, -1], [-5, 2.5, -1]]"),
+       "rig.workspace.max_m[2]", "workspace top must be below the pulley height -1 m"},
+      {"WorkspaceTopRaisedAbovePulleys", rig_plus("  workspace: {min_m: [-4, -2, 0], max_m: [4, 2, 5.5]}\n"),
+       "rig.workspace.max_m[2]", "workspace top must be below the pulley height 5 m (got 5.5)"},
+      {"WorkspaceTopAtPulleyHeight", rig_plus("  workspace: {min_m: [-4, -2, 0], max_m: [4, 2, 5]}\n"),
+       "rig.workspace.max_m[2]", "workspace top must be below the pulley height 5 m (got 5)"},
+      {"WorkspaceEdgeOnThePulleyLine", rig_plus("  workspace: {min_m: [-4, -2, 0], max_m: [5, 2, 4]}\n"),
+       "rig.workspace", "corner (5, -2) is outside edge A2-A3"},
       {"PulleysOutOfOrderSelfIntersecting", pulleys("[[-5, -2.5, 5], [5, 2.5, 5], [5, -2.5, 5], [-5, 2.5, 5]]"),
        "rig.pulleys_m", "convex quadrilateral"},
       {"PulleysCollinear", pulleys("[[-5, 0, 5], [0, 0, 5], [5, 0, 5], [0, 2.5, 5]]"), "rig.pulleys_m",
@@ -644,6 +789,48 @@ TEST(GainsFile, SyntaxErrorHasFileAndLine) {
   const std::string msg = error_of([&] { load_gains_file(p, gains); });
   EXPECT_EQ(msg.rfind(p.string() + ": line ", 0), 0u) << msg;
   EXPECT_NE(msg.find("YAML syntax error"), std::string::npos) << msg;
+}
+
+// Found with fuzz/fuzz_rig_config and fuzz/fuzz_gains_file (libFuzzer
+// timeouts; the inputs are in fuzz/corpus/rig_config/ and
+// fuzz/corpus/gains_file/): after a complete top-level node, text yaml-cpp
+// cannot read (`!t, x`: a node, then a `,` outside any flow collection) made
+// YAML::LoadAll return empty documents for ever, growing memory; YAML::Load
+// alone silently ignores that text and everything after it.
+TEST(RigConfig, UnreadableTextAfterTheTopLevelNodeIsASyntaxErrorNotAHang) {
+  EXPECT_EQ(error_of([] { (void)parse_rig_config("!t, x\n", "t.yaml"); }),
+            "t.yaml: line 1, column 3: YAML syntax error: text after the end of the top-level node that is not part of "
+            "it");
+  const std::string msg = error_of([] { (void)parse_rig_config(kMinimal + "!t, x\n", "t.yaml"); });
+  EXPECT_EQ(msg.rfind("t.yaml: line ", 0), 0u) << msg;
+}
+
+TEST(RigConfig, AFlowStyleConfigFollowedByAStrayCommaIsRefusedNotCutShort) {
+  const std::string flow =
+      "{rig: {pulleys_m: [[-5, -2.5, 5], [5, -2.5, 5], [5, 2.5, 5], [-5, 2.5, 5]], mass_kg: 1.0,\n"
+      "       tension: {min_N: 0.1, max_N: 1000}}}\n";
+  EXPECT_EQ(parse_rig_config(flow, "flow.yaml").model.mass_kg, 1.0);
+  EXPECT_EQ(error_of([&] { (void)parse_rig_config(flow + ",\nsim: {substep_s: 0.5}\n", "flow.yaml"); }),
+            "flow.yaml: line 3, column 1: YAML syntax error: text after the end of the top-level node that is not "
+            "part of it");
+}
+
+TEST(GainsFile, UnreadableTextAfterTheTopLevelNodeIsASyntaxErrorNotAHang) {
+  ControllerGains gains;
+  gains.pd.kp_per_s2 = 123.0;
+  const std::string msg = error_of([&] { parse_gains("!!inant, sensor effects)\n", "g.yaml", gains); });
+  EXPECT_EQ(
+      msg,
+      "g.yaml: line 1, column 8: YAML syntax error: text after the end of the top-level node that is not part of it");
+  EXPECT_EQ(gains.pd.kp_per_s2, 123.0);
+}
+
+TEST(GainsFile, ParseGainsTextNamesTheGivenSourceInErrors) {
+  ControllerGains gains;
+  parse_gains("controllers: {pd: {kp_per_s2: 50}}\n", "tuned.yaml", gains);
+  EXPECT_EQ(gains.pd.kp_per_s2, 50.0);
+  EXPECT_EQ(error_of([&] { parse_gains("controllers: {pd: {kp_per_s2: -1}}\n", "tuned.yaml", gains); }),
+            "tuned.yaml: controllers.pd.kp_per_s2: must be > 0 (got -1)");
 }
 
 }  // namespace

@@ -123,9 +123,13 @@ struct Rx {
   friend bool operator==(const Rx&, const Rx&) = default;
 };
 
+// The bench rig has a brake on every winch (so a disarmed axis holds its
+// cable: emulation tests do not watch the grab fall); the brakes and the
+// fall without them are tested on their own (Brakes...).
 RigConfig paper_config() {
   RigConfig cfg;
   cfg.model = paper_rig();
+  for (WinchParams& w : cfg.model.winch) w.brake = true;
   return cfg;
 }
 
@@ -311,7 +315,7 @@ TEST(SimulatedRig, EncoderEstimatesArriveEveryEncoderPeriodFromEachNode) {
     const auto enc = bench.from(i, Cmd::kGetEncoderEstimates);
     ASSERT_EQ(enc.size(), 50u);
     for (std::size_t k = 1; k < enc.size(); ++k) EXPECT_EQ(enc[k].t_ns - enc[k - 1].t_ns, 2 * kStep_ns);
-    EXPECT_EQ(estimate_of(enc.back().frame).pos_rev, 0.0f);  // at rest, encoders zeroed at start
+    EXPECT_NEAR(estimate_of(enc.back().frame).pos_rev, 0.0f, 1e-6f);  // at rest (braked), zeroed at start
   }
 }
 
@@ -417,7 +421,8 @@ TEST(SimulatedRig, SetAxisStateIdleLeavesClosedLoop) {
   bench.step();
   EXPECT_EQ(bench.rig().axis(0).state, AxisState::kIdle);
   EXPECT_EQ(bench.rig().axis(0).active_errors, 0u);
-  EXPECT_TRUE(bench.rig().held());
+  EXPECT_TRUE(bench.rig().truth().braked[0]);  // its brake engages
+  EXPECT_FALSE(bench.rig().truth().braked[1]);
 }
 
 // ---------------------------------------------------------------------------
@@ -537,44 +542,48 @@ TEST(SimulatedRig, GrabRestsOnItsSupportUntilTheCablesCarryItsWeight) {
   EXPECT_GT(rig.truth().p_WG_m.z(), home.z());
 }
 
-TEST(SimulatedRig, GrabIsHeldAtItsPoseWhileAnyAxisIsNotClosedLoop) {
-  const RigConfig cfg = paper_config();
+TEST(SimulatedRig, GrabRestsOnItsSupportUntilArmedWhateverTheBrakes) {
+  for (bool brakes : {false, true}) {
+    RigConfig cfg = paper_config();
+    for (WinchParams& w : cfg.model.winch) w.brake = brakes;
+    std::int64_t clock_ns = 0;
+    std::vector<std::unique_ptr<LoopbackPair>> pairs = make_pairs(cfg.can.buses.size(), &clock_ns);
+    const std::vector<CanBus*> ends = rig_ends(pairs);
+    SimulatedRig rig(cfg, PlantKind::kIdeal, ends, {}, {}, cfg.model.p_WHome);
+    for (int k = 0; k < 200; ++k, clock_ns += kStep_ns) rig.step(clock_ns, 1e-3);
+    EXPECT_TRUE(rig.held()) << brakes;  // idle from the start, on its support
+    EXPECT_EQ(rig.truth().p_WG_m, cfg.model.p_WHome) << brakes;
+  }
+}
+
+TEST(SimulatedRig, OnceLiftedAnIdleAxisWithABrakeHoldsItsCableAndTheGrabStaysUp) {
+  const RigConfig cfg = paper_config();  // brakes on every winch
   Bench bench(cfg);
-  // Idle from the start: held, although the ideal plant would fall with no tension.
-  bench.step(200);
-  EXPECT_TRUE(bench.rig().held());
-  EXPECT_EQ(bench.rig().truth().p_WG_m, cfg.model.p_WHome);
-
-  // Move, then idle one axis: the grab stops where it is and the encoders do not jump.
-  Vec4 pull = holding_torques_Nm(cfg.model, cfg.model.p_WHome, 1.0);
-  pull(2) += motor_torque_for_tension_Nm(cfg.model.winch[2], 3.0);
-  bench.arm_all(pull);
+  bench.arm_all(holding_torques_Nm(cfg.model, cfg.model.p_WHome, 1.0));
   bench.step(100);
-  const float before = bench.last_estimate(2)->pos_rev;
-  bench.send(2, odrive::SetAxisState{AxisState::kIdle});
-  bench.step();
-  EXPECT_TRUE(bench.rig().held());
-  const Vec3 held_at = bench.rig().truth().p_WG_m;
-  EXPECT_GT((held_at - cfg.model.p_WHome).norm(), 1e-3);
-  bench.step();
-  const float after = bench.last_estimate(2)->pos_rev;
-  // Estimates are sampled before the plant step: once held, they report
-  // exactly the held pose's turns (no jump), one step after `before`.
-  EXPECT_NEAR(after, bench.rig().true_encoders().motor_turns(2), 1e-4) << "no jump at the hold";
-  EXPECT_NEAR(after, before, 5e-3);
-  bench.step(200);
-  EXPECT_EQ(bench.rig().truth().p_WG_m, held_at);
-  EXPECT_EQ(bench.rig().truth().v_WG_mps, Vec3::Zero());
-  EXPECT_EQ(bench.last_estimate(2)->pos_rev, after);
-  EXPECT_EQ(bench.last_estimate(2)->vel_rev_per_s, 0.0f);
+  const Vec3 before = bench.rig().truth().p_WG_m;
+  for (std::size_t i = 0; i < kNumCables; ++i) bench.send(i, odrive::SetAxisState{AxisState::kIdle});
+  bench.step(1000);
+  const PlantTruth tr = bench.rig().truth();
+  EXPECT_TRUE(tr.braked[0] && tr.braked[1] && tr.braked[2] && tr.braked[3]);
+  EXPECT_LT((tr.p_WG_m - before).norm(), 1e-3);  // sags by the cable stretch only
+  EXPECT_LT(tr.v_WG_mps.norm(), 1e-2);
+}
 
-  // Re-armed with the torques that hold it there, it stays there.
-  bench.stream(holding_torques_Nm(cfg.model, held_at, 1.0));
-  bench.arm(2);
-  bench.step(300);
-  EXPECT_TRUE(bench.rig().all_closed_loop());
-  EXPECT_LT((bench.rig().truth().p_WG_m - held_at).norm(), 1e-7);  // float32 setpoints
-  EXPECT_NEAR(bench.last_estimate(2)->pos_rev, after, 1e-6);
+TEST(SimulatedRig, OnceLiftedIdleAxesWithoutBrakesLetTheGrabFallToTheFloor) {
+  RigConfig cfg = paper_config();
+  for (WinchParams& w : cfg.model.winch) w.brake = false;
+  Bench bench(cfg);
+  bench.arm_all(holding_torques_Nm(cfg.model, cfg.model.p_WHome, 1.0));
+  bench.step(100);
+  for (std::size_t i = 0; i < kNumCables; ++i) bench.send(i, odrive::SetAxisState{AxisState::kIdle});
+  bench.step(1500);
+  const PlantTruth tr = bench.rig().truth();
+  EXPECT_FALSE(tr.braked[0]);
+  EXPECT_NEAR(tr.p_WG_m.z(), cfg.sim.floor_z_m, 2e-3);  // on the floor
+  EXPECT_GT(tr.floor_force_N.z(), 0.9 * cfg.model.mass_kg * cfg.model.gravity_mps2);
+  // The encoders saw the cables run out.
+  EXPECT_GT(std::abs(bench.last_estimate(0)->pos_rev), 1.0f);
 }
 
 // ---------------------------------------------------------------------------
@@ -599,7 +608,7 @@ TEST(SimulatedRig, WatchdogIdlesAnAxisWithWatchdogTimerExpiredWhenItsSetpointsSt
   ASSERT_TRUE(bench.last_heartbeat(0));
   EXPECT_EQ(bench.last_heartbeat(0)->axis_state, AxisState::kIdle);
   EXPECT_TRUE(odrive::has_error(bench.last_heartbeat(0)->axis_error, ODriveError::kWatchdogTimerExpired));
-  EXPECT_TRUE(bench.rig().held());
+  EXPECT_TRUE(bench.rig().truth().braked[0]);  // disarmed: its brake holds the cable
 }
 
 TEST(SimulatedRig, WatchdogTimeoutZeroDisablesTheWatchdog) {
@@ -747,14 +756,16 @@ TEST(SimulatedRig, RtrRequestsAreAnsweredWithTheAxisValues) {
   odrive::Torques t;
   ASSERT_EQ(odrive::decode(tq[0].frame, t), odrive::DecodeStatus::kOk);
   EXPECT_EQ(t.target_Nm, static_cast<float>(pull(1)));
-  EXPECT_EQ(t.estimate_Nm, static_cast<float>(pull(1)));  // closed loop (the rig is held: axis 3 idle)
+  EXPECT_EQ(t.estimate_Nm, static_cast<float>(pull(1)));  // closed loop
 
   const auto vi = bench.from(1, Cmd::kGetBusVoltageCurrent, asked_ns);
   ASSERT_EQ(vi.size(), 1u);
   odrive::BusVoltageCurrent bv;
   ASSERT_EQ(odrive::decode(vi[0].frame, bv), odrive::DecodeStatus::kOk);
   EXPECT_EQ(bv.voltage_V, 24.0f);
-  EXPECT_EQ(bv.current_A, 0.0f);  // held: no motion, no mechanical power
+  // Mechanical power over the bus voltage (axis 3 braked, the others pull: the grab moves).
+  const double omega_rad_s = 2.0 * std::numbers::pi * bench.rig().true_encoders().motor_turns_per_s(1);
+  EXPECT_NEAR(bv.current_A, pull(1) * omega_rad_s / 24.0, 0.2 * std::abs(pull(1) * omega_rad_s / 24.0) + 1e-6);
 
   const auto enc = bench.from(0, Cmd::kGetEncoderEstimates, asked_ns);
   ASSERT_EQ(enc.size(), 2u);  // the cyclic one and the answer, equal
@@ -919,7 +930,7 @@ TEST(SimulatedRigFaults, BusOffStopsAllTrafficOnThatBusAndItsDrivesTimeOut) {
   EXPECT_EQ(bench.rig().axis(3).active_errors, bits(ODriveError::kWatchdogTimerExpired));
   EXPECT_EQ(bench.rig().axis(0).state, AxisState::kClosedLoopControl);
   EXPECT_GT(bench.rig().counters().rx_bus_off, 300u);
-  EXPECT_TRUE(bench.rig().held());
+  EXPECT_TRUE(bench.rig().truth().braked[2] && bench.rig().truth().braked[3]);
 }
 
 TEST(SimulatedRigFaults, InvalidFaultsAndBusCountsAreRejectedAtConstruction) {
@@ -1043,7 +1054,7 @@ TEST_P(NoAllocation, HeldRigStepsAllocateNothingWhileAxesChangeStateAndFaultsFir
   ManualLoop loop{bench, bench.now_ns()};
   cdpr::testing::AllocationWindow w;
   for (int k = 0; k < 600; ++k) {
-    for (std::size_t i = 0; i < 3; ++i) {  // axis 3 stays idle: the rig stays held
+    for (std::size_t i = 0; i < 3; ++i) {  // axis 3 stays idle
       const std::uint8_t node = bench.node(i);
       if (k == 10 || k == 200) loop.host(i, odrive::encode(node, odrive::ClearErrors{}));
       if (k == 11) {
@@ -1059,8 +1070,7 @@ TEST_P(NoAllocation, HeldRigStepsAllocateNothingWhileAxesChangeStateAndFaultsFir
     loop.step();
   }
   EXPECT_EQ(w.stop(), 0);
-  EXPECT_TRUE(bench.rig().held());
-  EXPECT_EQ(bench.rig().counters().held_steps, 600u);
+  EXPECT_EQ(bench.rig().counters().plant_steps, 600u);  // hanging (and falling): the plant moves every step
   EXPECT_GT(loop.heard, 1000u);
 }
 

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <new>
 #include <numbers>
 #include <stdexcept>
@@ -505,6 +506,100 @@ TEST(WinchPlant, ConstructorRejectsInvalidParameters) {
   m = paper_rig();
   m.winch[1].drum_inertia_kgm2 = 0.0;
   EXPECT_THROW(WinchPlant(m, {}, 2e-4), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------------------
+// Brakes and the floor (both plants)
+// ---------------------------------------------------------------------------
+
+std::unique_ptr<Plant> make_plant(bool winch, const RigModel& m) {
+  if (winch) return std::make_unique<WinchPlant>(m, ModelError{}, 5e-4);
+  return std::make_unique<IdealPlant>(m, ModelError{}, 5e-4);
+}
+
+FloorContact floor_at(double z_m) {
+  FloorContact f;
+  f.enabled = true;
+  f.z_m = z_m;
+  return f;
+}
+
+TEST(Plants, WithoutTorqueOrBrakesTheGrabFallsAndComesToRestOnTheFloor) {
+  const RigModel m = paper_rig();
+  for (bool winch : {false, true}) {
+    auto p = make_plant(winch, m);
+    p->set_floor(floor_at(0.0));
+    p->reset(Vec3(0.3, 0.2, 1.0), gravity_holding_tension_N(m, Vec3(0.3, 0.2, 1.0), m.mass_kg));
+    double min_z = 1.0;
+    for (int k = 0; k < 3000; ++k) {
+      p->advance(k * kPeriod_s, kPeriod_s, Vec4::Zero(), Disturbance{});
+      min_z = std::min(min_z, p->truth().p_WG_m.z());
+    }
+    const PlantTruth tr = p->truth();
+    // Rests on the floor, pressed in by m g / k (0.1 mm); the 4.4 m/s impact
+    // of a 1 m fall presses it in by less than 1 cm.
+    EXPECT_NEAR(tr.p_WG_m.z(), -m.mass_kg * m.gravity_mps2 / FloorContact{}.stiffness_N_per_m, 1e-4) << winch;
+    EXPECT_GT(min_z, -1e-2) << winch;
+    EXPECT_LT(tr.v_WG_mps.norm(), 1e-3) << winch;
+    EXPECT_NEAR(tr.floor_force_N.z(), m.mass_kg * m.gravity_mps2, 0.05) << winch;
+  }
+}
+
+TEST(Plants, FloorFrictionStopsASlidingGrabAndIsCappedByTheCoulombLimit) {
+  FloorContact f = floor_at(0.0);
+  const double mass_kg = 1.0;
+  // Pressed in 0.2 mm at rest: normal force k * 0.2 mm = 20 N.
+  const Vec3 slow = floor_force_N(f, mass_kg, Vec3(0, 0, -2e-4), Vec3(0.01, 0.0, 0.0));
+  EXPECT_NEAR(slow.z(), 20.0, 1e-9);
+  EXPECT_NEAR(slow.x(), -f.friction_damping_Ns_per_m * 0.01, 1e-12);  // viscous below the cap
+  const Vec3 fast = floor_force_N(f, mass_kg, Vec3(0, 0, -2e-4), Vec3(0.0, -3.0, 0.0));
+  EXPECT_NEAR(fast.y(), f.friction_coefficient * 20.0, 1e-9);  // capped at mu N, against the motion
+  EXPECT_EQ(floor_force_N(f, mass_kg, Vec3(0, 0, 0.1), Vec3(1, 1, -1)), Vec3::Zero());  // above: nothing
+  f.enabled = false;
+  EXPECT_EQ(floor_force_N(f, mass_kg, Vec3(0, 0, -1), Vec3(1, 1, -1)), Vec3::Zero());
+}
+
+TEST(Plants, EngagedBrakesHoldTheHangingGrabWhenTheTorquesStop) {
+  const RigModel m = paper_rig();
+  const Vec3 q0(0.5, -0.4, 1.5);
+  const Vec4 t0 = gravity_holding_tension_N(m, q0, m.mass_kg);
+  for (bool winch : {false, true}) {
+    auto p = make_plant(winch, m);
+    p->set_floor(floor_at(0.0));
+    p->reset(q0, t0);
+    run(*p, 0.0, 100, holding_torque_Nm(m, t0), Disturbance{});
+    p->set_brakes({true, true, true, true});
+    run(*p, 0.1, 3000, Vec4::Zero(), Disturbance{});
+    const PlantTruth tr = p->truth();
+    // Sags by the cables' stretch only (T L / EA: well under a millimetre).
+    EXPECT_LT((tr.p_WG_m - q0).norm(), 1e-3) << winch;
+    EXPECT_TRUE(CompareMatrices(tr.tension_N, t0, 0.05 * t0.maxCoeff())) << winch << " " << tr.tension_N.transpose();
+    EXPECT_TRUE(tr.braked[0] && tr.braked[3]);
+    // Released: it falls.
+    p->set_brakes({false, false, false, false});
+    run(*p, 3.1, 2000, Vec4::Zero(), Disturbance{});
+    EXPECT_LT(p->truth().p_WG_m.z(), 0.01) << winch;
+  }
+}
+
+TEST(Plants, OneBrakedCableAloneLetsTheGrabSwingDownOnAnArcOfItsLength) {
+  const RigModel m = paper_rig();
+  const Vec3 q0(0.0, 0.0, 2.0);
+  for (bool winch : {false, true}) {
+    auto p = make_plant(winch, m);
+    p->set_floor(floor_at(0.0));
+    const Vec4 t0 = gravity_holding_tension_N(m, q0, m.mass_kg);
+    p->reset(q0, t0);
+    const double L0 = (q0 - m.p_WA[0]).norm();
+    p->set_brakes({true, false, false, false});
+    double max_len = 0.0;
+    for (int k = 0; k < 2000; ++k) {
+      p->advance(k * kPeriod_s, kPeriod_s, Vec4::Zero(), Disturbance{});
+      max_len = std::max(max_len, (p->truth().p_WG_m - m.p_WA[0]).norm());
+    }
+    EXPECT_LT(max_len, L0 + 5e-3) << winch;                   // the braked cable does not pay out
+    EXPECT_LT(p->truth().p_WG_m.z(), q0.z() - 0.1) << winch;  // but the grab is not held
+  }
 }
 
 }  // namespace

@@ -1,0 +1,271 @@
+// Whole-trajectory verification before motion (control/trajectory_verify.hpp).
+#include "control/trajectory_verify.hpp"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <limits>
+#include <span>
+
+#include "control/kinematics.hpp"
+#include "control/tension_distribution.hpp"
+
+namespace cdpr {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kMaxSamples = 1e8;
+constexpr std::array<char, 3> kAxisNames{'x', 'y', 'z'};
+
+// printf into a std::string (start-up only: the message of a failed verdict).
+[[gnu::format(printf, 1, 2)]] std::string format(const char* fmt, ...) {
+  std::array<char, 512> buf{};
+  va_list args;
+  va_start(args, fmt);
+  const int n = std::vsnprintf(buf.data(), buf.size(), fmt, args);
+  va_end(args);
+  return std::string(buf.data(), static_cast<std::size_t>(std::clamp(n, 0, static_cast<int>(buf.size()) - 1)));
+}
+
+[[nodiscard]] bool sample_finite(const TrajectorySample& s) noexcept {
+  return s.p_WD_m.allFinite() && s.v_WD_mps.allFinite() && s.a_WD_mps2.allFinite();
+}
+
+[[nodiscard]] double cross2(double ax, double ay, double bx, double by) noexcept { return ax * by - ay * bx; }
+
+// +1 if A1..A4 turn counter-clockwise in x-y, -1 if clockwise (shoelace).
+[[nodiscard]] double hull_orientation(const RigModel& m) noexcept {
+  double area2 = 0.0;
+  for (std::size_t i = 0; i < kNumCables; ++i) {
+    const Vec3& a = m.p_WA[i];
+    const Vec3& b = m.p_WA[(i + 1) % kNumCables];
+    area2 += cross2(a.x(), a.y(), b.x(), b.y());
+  }
+  return area2 >= 0.0 ? 1.0 : -1.0;
+}
+
+// The first edge A_i -> A_{i+1} that p is not strictly inside of, or -1. For
+// the convex quadrilateral the loader requires this is "strictly inside".
+[[nodiscard]] int hull_edge_outside(const RigModel& m, double orientation, const Vec3& p) noexcept {
+  for (std::size_t i = 0; i < kNumCables; ++i) {
+    const Vec3& a = m.p_WA[i];
+    const Vec3& b = m.p_WA[(i + 1) % kNumCables];
+    if (!(orientation * cross2(b.x() - a.x(), b.y() - a.y(), p.x() - a.x(), p.y() - a.y()) > 0.0)) {
+      return static_cast<int>(i);
+    }
+  }
+  return -1;
+}
+
+[[nodiscard]] double lowest_pulley_m(const RigModel& m) noexcept {
+  double h = kInf;
+  for (const Vec3& a : m.p_WA) h = std::min(h, a.z());
+  return h;
+}
+
+// For an infeasible force: every exact solution is T = T_p + lambda n. Pick
+// the lambda that minimises the largest bound violation
+//   g(lambda) = max_i max(T_i(lambda) - T_max, T_min - T_i(lambda))
+// (convex, piecewise linear: its minimum is where a rising and a falling
+// line cross, so the 28 pairwise crossings of the 8 lines contain it) and
+// report the cable that violates most there: the tension it would need even
+// with the best use of the redundancy.
+struct TensionNeed {
+  int cable = 0;
+  double need_N = 0.0;
+  bool above_max = true;
+};
+
+[[nodiscard]] TensionNeed worst_cable(const Mat34& W, const Vec3& force_N, double lo, double hi) noexcept {
+  const Mat3 WWt = W * W.transpose();
+  const Vec4 T_p = W.transpose() * WWt.ldlt().solve(force_N);
+  const Vec4 n = null_space_direction(W);
+  // Line j: value = offset[j] + slope[j] * lambda; j = 2 i (above max), 2 i + 1 (below min).
+  std::array<double, 2 * kNumCables> offset{}, slope{};
+  for (int i = 0; i < kNumCables; ++i) {
+    offset[2 * i] = T_p(i) - hi;
+    slope[2 * i] = n(i);
+    offset[2 * i + 1] = lo - T_p(i);
+    slope[2 * i + 1] = -n(i);
+  }
+  auto g = [&](double lambda, int& arg) {
+    double worst = -kInf;
+    for (std::size_t j = 0; j < offset.size(); ++j) {
+      const double v = offset[j] + slope[j] * lambda;
+      if (v > worst) {
+        worst = v;
+        arg = static_cast<int>(j);
+      }
+    }
+    return worst;
+  };
+  int best_line = 0;
+  double best_lambda = 0.0;
+  double best = g(0.0, best_line);
+  for (std::size_t a = 0; a < offset.size(); ++a) {
+    for (std::size_t b = a + 1; b < offset.size(); ++b) {
+      if (slope[a] == slope[b]) continue;
+      const double lambda = (offset[b] - offset[a]) / (slope[a] - slope[b]);
+      if (!std::isfinite(lambda)) continue;
+      int line = 0;
+      const double v = g(lambda, line);
+      if (v < best) {
+        best = v;
+        best_line = line;
+        best_lambda = lambda;
+      }
+    }
+  }
+  TensionNeed need;
+  need.cable = best_line / 2;
+  need.above_max = (best_line % 2) == 0;
+  need.need_N = T_p(need.cable) + best_lambda * n(need.cable);
+  return need;
+}
+
+[[nodiscard]] std::string vec_text(const Vec3& v) { return format("(%.6g, %.6g, %.6g)", v.x(), v.y(), v.z()); }
+
+}  // namespace
+
+std::string_view trajectory_violation_name(TrajectoryViolation v) noexcept {
+  switch (v) {
+    case TrajectoryViolation::kNone: return "none";
+    case TrajectoryViolation::kInvalidArguments: return "invalid arguments";
+    case TrajectoryViolation::kNonFinite: return "non-finite sample";
+    case TrajectoryViolation::kAbovePulleys: return "not below the pulleys";
+    case TrajectoryViolation::kOutsidePulleyHull: return "outside the pulleys' quadrilateral";
+    case TrajectoryViolation::kOutsideWorkspace: return "outside workspace";
+    case TrajectoryViolation::kSpeedAboveLimit: return "speed above limit";
+    case TrajectoryViolation::kAccelerationAboveLimit: return "acceleration above limit";
+    case TrajectoryViolation::kTensionInfeasible: return "tension infeasible";
+  }
+  return "unknown";
+}
+
+TrajectoryVerdict verify_trajectory(const RigModel& model, const Trajectory& trajectory, double duration_s,
+                                    double step_s) {
+  TrajectoryVerdict verdict;
+  if (!std::isfinite(duration_s) || !(duration_s >= 0.0) || !std::isfinite(step_s) || !(step_s > 0.0) ||
+      !(duration_s / step_s <= kMaxSamples)) {
+    verdict.ok = false;
+    verdict.reason = TrajectoryViolation::kInvalidArguments;
+    verdict.message =
+        format("cannot verify: duration %g s, step %g s (need a finite duration >= 0 and a step > 0, at most %g steps)",
+               duration_s, step_s, kMaxSamples);
+    return verdict;
+  }
+
+  // The cycle's tension settings (ControlCycle's constructor); the vertical
+  // weight only shapes the infeasible fallback, not the feasibility test.
+  TensionSettings tension;
+  tension.tension_min_N = model.tension_min_N;
+  tension.tension_max_N = model.tension_max_N;
+  tension.tension_reference_N = model.tension_reference_N;
+  const double orientation = hull_orientation(model);
+  const double h_m = lowest_pulley_m(model);
+  bool any_tension = false;
+
+  auto fail = [&](double t, TrajectoryViolation reason, double value, double limit, std::string what) {
+    verdict.ok = false;
+    verdict.first_bad_time_s = t;
+    verdict.reason = reason;
+    verdict.value = value;
+    verdict.limit = limit;
+    verdict.message = format("t = %.3f s: ", t) + what;
+    return false;
+  };
+
+  // One instant; false (and the verdict filled in) on the first violation.
+  auto check = [&](double t) -> bool {
+    ++verdict.samples;
+    const TrajectorySample s = trajectory.sample(t);
+    const Vec3& p = s.p_WD_m;
+    if (!sample_finite(s)) {
+      return fail(t, TrajectoryViolation::kNonFinite, 0.0, 0.0,
+                  "the reference is not finite (p " + vec_text(p) + " m, v " + vec_text(s.v_WD_mps) + " m/s, a " +
+                      vec_text(s.a_WD_mps2) + " m/s^2)");
+    }
+    if (!(p.z() < h_m)) {
+      return fail(t, TrajectoryViolation::kAbovePulleys, p.z(), h_m,
+                  format("grab at z = %.6g m is not below the pulleys (height %.6g m)", p.z(), h_m));
+    }
+    if (const int edge = hull_edge_outside(model, orientation, p); edge >= 0) {
+      verdict.cable = edge;
+      return fail(t, TrajectoryViolation::kOutsidePulleyHull, 0.0, 0.0,
+                  format("grab at (x, y) = (%.6g, %.6g) m is not inside the pulleys' x-y quadrilateral (edge A%d-A%d): "
+                         "four pulling cables cannot hold it",
+                         p.x(), p.y(), edge + 1, (edge + 1) % kNumCables + 1));
+    }
+    // Same limits, order and inclusivity as check_trajectory.
+    for (int i = 0; i < 3; ++i) {
+      const double lo = model.workspace_min_m[i], hi = model.workspace_max_m[i];
+      if (p[i] < lo || p[i] > hi) {
+        verdict.axis = i;
+        return fail(t, TrajectoryViolation::kOutsideWorkspace, p[i], p[i] < lo ? lo : hi,
+                    "position " + vec_text(p) +
+                        format(" m is outside the workspace (%c in [%g, %g] m)",
+                               kAxisNames[static_cast<std::size_t>(i)], lo, hi));
+      }
+    }
+    const double speed = s.v_WD_mps.norm();
+    if (speed > model.max_speed_mps) {
+      return fail(t, TrajectoryViolation::kSpeedAboveLimit, speed, model.max_speed_mps,
+                  format("speed %.6g m/s > max speed %g m/s", speed, model.max_speed_mps));
+    }
+    const double accel = s.a_WD_mps2.norm();
+    if (accel > model.max_accel_mps2) {
+      return fail(t, TrajectoryViolation::kAccelerationAboveLimit, accel, model.max_accel_mps2,
+                  format("acceleration %.6g m/s^2 > max acceleration %g m/s^2", accel, model.max_accel_mps2));
+    }
+    // tau = M0 a_d + C0 v_d + G0 with the nominal model (C0 = 0).
+    const Vec3 force_N = model.mass_kg * (s.a_WD_mps2 + Vec3(0.0, 0.0, model.gravity_mps2));
+    const Mat34 W = structure_matrix(cable_jacobian(model, p));
+    const TensionResult tr = distribute_tensions(W, force_N, tension);
+    if (!tr.feasible) {
+      const TensionNeed need = worst_cable(W, force_N, model.tension_min_N, model.tension_max_N);
+      verdict.cable = need.cable;
+      const double limit = need.above_max ? model.tension_max_N : model.tension_min_N;
+      return fail(t, TrajectoryViolation::kTensionInfeasible, need.need_N, limit,
+                  format("cable %d would need %.6g N %s tension %s %g N", need.cable + 1, need.need_N,
+                         need.above_max ? ">" : "<", need.above_max ? "max" : "min", limit) +
+                      (need.above_max ? "" : " (cables only pull)") +
+                      " for the force m (a + g) = " + vec_text(force_N) + " N at " + vec_text(p) + " m");
+    }
+    const double hi = tr.tension_N.maxCoeff(), lo = tr.tension_N.minCoeff();
+    verdict.max_tension_N = any_tension ? std::max(verdict.max_tension_N, hi) : hi;
+    verdict.min_tension_N = any_tension ? std::min(verdict.min_tension_N, lo) : lo;
+    any_tension = true;
+    return true;
+  };
+
+  // Extra instants, merged into the grid in time order: a spline's knots,
+  // the trajectory's end time, then duration_s.
+  std::span<const WaypointTrajectory::Waypoint> knots;
+  if (const auto* wp = dynamic_cast<const WaypointTrajectory*>(&trajectory)) knots = wp->waypoints();
+  std::size_t j = 0;
+  while (j < knots.size() && knots[j].t_s < 0.0) ++j;
+  const double end_s = trajectory.end_time_s();
+  bool end_pending = std::isfinite(end_s) && end_s >= 0.0 && end_s < duration_s;
+  double last = -kInf;
+  for (long long k = 0;;) {
+    double tg = static_cast<double>(k) * step_s;
+    if (!(tg < duration_s)) tg = kInf;
+    const double tk = (j < knots.size() && knots[j].t_s < duration_s) ? knots[j].t_s : kInf;
+    const double te = end_pending ? end_s : kInf;
+    const double t = std::min({tg, tk, te});
+    if (t == kInf) break;
+    if (t == tg) ++k;
+    if (t == tk) ++j;
+    if (t == te) end_pending = false;
+    if (t <= last) continue;
+    last = t;
+    if (!check(t)) return verdict;
+  }
+  if (duration_s > last) check(duration_s);
+  return verdict;
+}
+
+}  // namespace cdpr

@@ -1,0 +1,138 @@
+# A realistic lab rig: 2 kg grab, 4 m x 3 m x 3 m frame, 3 mm Dyneema cables,
+# direct-drive ODrive + D6374 BLDC winches with 14-bit encoders.
+# Schema: docs/config.md. Units are in the key names (SI).
+#
+# Sources are named next to each number. "Typical" means a well-known
+# published figure range, not a measurement of this machine: identify the
+# starred (*) values on the real rig before trusting the simulation.
+
+rig:
+  name: realistic
+
+  # Frame 4 m (x) x 3 m (y), pulley exit points 3 m above the floor; origin at
+  # the centre of the floor rectangle, numbered as the paper's A1..A4.
+  pulleys_m:
+    - [-2.0, -1.5, 3.0]   # A1
+    - [ 2.0, -1.5, 3.0]   # A2
+    - [ 2.0,  1.5, 3.0]   # A3
+    - [-2.0,  1.5, 3.0]   # A4
+
+  mass_kg: 2.0            # grab incl. gripper and cable terminations
+  gravity_mps2: 9.81      # standard gravity
+
+  home_m: [0.0, 0.0, 1.0]
+
+  # 0.8 m in from the frame in x, 0.7 m in y, 0.8 m below the pulleys.
+  # Checked with a static tension-distribution calculation at the box's
+  # corners, edge and face centres and centre: statically feasible with
+  # 1 N <= T <= 150 N (max static tension about 31 N, at the top centre).
+  # NOTE: four suspended cables can accelerate the grab outwards only so much:
+  # along the bottom edges of the y = +-0.8 m faces (z = 0.3 m) an outward
+  # 2 m/s^2 along y is not wrench-feasible with T >= 1 N; keep fast outward
+  # moves away from there.
+  workspace:
+    min_m: [-1.2, -0.8, 0.3]
+    max_m: [ 1.2,  0.8, 2.2]
+
+  limits:
+    max_speed_mps: 1.5    # the winch could do more: 24 V / 150 KV = 3600 rpm -> 7.5 m/s of cable
+    max_accel_mps2: 2.0   # see the feasibility note above
+
+  # Tension limits.
+  #   Cable: 3 mm 12-strand Dyneema SK78 single braid, minimum breaking load
+  #   about 8-9 kN (typical catalogue values; e.g. Samson AmSteel-Blue 1/8 in
+  #   (3.2 mm) is rated at about 2300 lbf = 10 kN, times (3/3.2)^2 = 9 kN).
+  #   Safety factor 10 (dynamic loads, splices at ~90 %, bending over the
+  #   40 mm drum, D/d = 13) -> about 800 N.
+  #   Motor: D6374 peak torque 3.86 N m (below) / 0.020 m drum = 193 N; with
+  #   the 3.5 N m torque limit set below, 175 N.
+  #   T_max = 150 N: the motor, not the cable, binds; 15 % torque headroom is
+  #   left for the drum's own acceleration and friction.
+  #   T_min = 1 N: about 5 % of the grab's weight, enough to keep 3 mm braid
+  #   taut on the drum without costing much workspace.
+  tension:
+    min_N: 1.0
+    max_N: 150.0
+    reference_N: 10.0     # static tension at home is about 7.8 N per cable
+
+  # 3 mm Dyneema SK78 12-strand braid.
+  #   Fibre: DSM Dyneema fact sheet (SK75/SK78): tensile modulus 109-132 GPa,
+  #   tenacity 3.3-3.9 N/tex, elongation at break 3-4 %, density 0.97 g/cm^3.
+  #   Rope: the braid angle, fibre fill factor and bedding-in make the
+  #   effective modulus of a 12-strand braid on its nominal area far lower,
+  #   typically 30-60 GPa (*). Taking E_eff = 40 GPa:
+  #     A  = pi d^2 / 4 = pi (3e-3)^2 / 4 = 7.07e-6 m^2
+  #     EA = 40e9 N/m^2 * 7.07e-6 m^2 = 2.83e5 N   (range 2.1e5 - 4.2e5 N)
+  #   Cross-check: 8-9 kN breaking load at 3-4 % strain gives a secant EA of
+  #   about 2.3e5 - 3e5 N. For a 3 m cable, k = EA / L = 9.4e4 N/m, i.e. a
+  #   single-cable axial mode near 35 Hz with the 2 kg grab.
+  #   Linear density: 7.07e-6 m^2 * 970 kg/m^3 * ~0.7 fill = 4.8 g/m (*).
+  cable:
+    axial_stiffness_N: 2.83e5
+    damping_ratio: 0.05         # (*) typical order for synthetic fibre rope
+    linear_density_kgpm: 0.0048 # documented only: the plant's cables are massless
+
+  # Direct-drive winch: ODrive v3.6 driving a D6374 150KV outrunner, drum on
+  # the motor shaft.
+  #   ODrive D6374 150KV datasheet: Kt = 8.27 / KV = 8.27 / 150 = 0.0551 N m/A
+  #   (a published bench test measured 0.0551 N m/A); 3.86 N m peak (70 A).
+  #   Torque limit set at 3.5 N m (about 63 A) to stay below peak.
+  #   Drum: 37 mm core + 3 mm cable -> 40 mm diameter at the cable centre
+  #   line, radius 0.020 m.
+  #   Inertia (*): rotor about 1.7e-4 kg m^2 (estimate: ~0.3 kg bell and
+  #   magnets at 25-30 mm radius) + aluminium drum (37 mm x 50 mm solid:
+  #   0.145 kg, 0.5 m r^2 = 2.5e-5 kg m^2) -> 2.0e-4 kg m^2.
+  #   Viscous friction (*): 2e-4 N m s/rad, a typical order for a small BLDC
+  #   on ball bearings (Coulomb friction and cogging are not modelled).
+  #   Encoder: AS5047P 14-bit magnetic encoder (ams datasheet: 14-bit core
+  #   resolution) on the motor shaft -> 16384 counts/turn (ODrive-supported).
+  #   Direction: winches 2 and 4 are mounted mirrored, so positive motor turns
+  #   reel cable in on those.
+  winches:
+    drum_radius_m: 0.020
+    gear_ratio: 1.0
+    direction: [1, -1, 1, -1]
+    drum_inertia_kgm2: 2.0e-4
+    viscous_friction_Nms: 2.0e-4
+    motor_torque_limit_Nm: 3.5
+    encoder_counts_per_turn: 16384
+
+controllers:
+  # Gains are per unit mass (controller.hpp) and carry over from the 1 kg rig,
+  # except the observer gain rho (kg/s): bandwidth rho / m. rho = 40 kg/s
+  # keeps the default 20 rad/s observer bandwidth for the 2 kg grab.
+  # Not tuned on this rig: run `winchsim tune` and load a gains file.
+  do-nftsmc:
+    rho_kg_per_s: 40.0
+
+sim:
+  substep_s: 2.0e-4       # RK4; the stiffest mode (drum on cable, ~70-100 Hz) is well resolved
+  model_error:
+    mass_fraction: 0.0
+    drum_radius_fraction: 0.0
+  sensors:
+    quantise_encoders: true          # 16384 counts/turn -> 7.7 um of cable per count
+    encoder_pll_bandwidth_rad_s: 1000.0  # ODrive encoder PLL, default bandwidth 1000 rad/s
+    measurement_delay_periods: 1     # one period each way: CAN round trip to the drives
+    command_delay_periods: 1
+
+# The drives on CAN: CANSimple as of ODrive firmware 0.6 (docs/can_protocol.md;
+# NOTE: the v3.6 board named above runs firmware 0.5, whose CANSimple differs
+# in several messages and error bits: the real drives must run 0.6, e.g. an
+# ODrive S1 / Pro). Two buses, so that the 1 kHz loop uses about 46 % of each
+# bus worst case. The drives' own settings must match: CAN baud rate
+# 1 Mbit/s, the node ids below, heartbeat rate 100 ms, encoder estimate rate
+# 1 ms, axis watchdog enabled with a 0.05 s timeout.
+can:
+  buses:
+    - {name: A, bitrate_bps: 1000000}
+    - {name: B, bitrate_bps: 1000000}
+  drives:                   # cable order A1..A4
+    - {node_id: 0, bus: A}
+    - {node_id: 1, bus: A}
+    - {node_id: 2, bus: B}
+    - {node_id: 3, bus: B}
+  heartbeat_period_s: 0.1
+  heartbeat_timeout_s: 0.35
+  encoder_period_s: 0.001
+  watchdog_timeout_s: 0.05

@@ -1,0 +1,177 @@
+#!/usr/bin/env bash
+# HIL: winchctl's candump logs through the kernel's CAN stack on vcan0/vcan1
+# (in tools/vcan-vm where the kernel has no CAN), next to can-utils:
+#  1. canplayer replays a `winchctl --sim --candump` log (interfaces A, B
+#     assigned to vcan0, vcan1) while candump -L records both interfaces: on
+#     each interface the same frames in the same order over the same span.
+#  2. `winchctl --can vcan0,vcan1 --candump` against `winchsim serve` (100 Hz,
+#     as hil.two_process_vcan): on each interface, the firmware's commands
+#     and the drives' frames in the recording are those candump saw on the
+#     wire, each kind in the same order (between the two kinds the order
+#     differs: the recorder logs a received frame when the loop drains it).
+#  3. `winchctl --replay` of that recording (--can vcan0,vcan1) homes and,
+#     through PRETENSION (when the run got there), has the firmware's FK
+#     estimate.
+# Usage: candump_canplayer.sh BIN_DIR OUT_DIR
+set -euo pipefail
+bin=$1
+out=$2
+src=$(cd "$(dirname "$0")/../.." && pwd)
+rate=100
+mkdir -p "$out"
+rm -f "$out"/*.log "$out"/*.csv "$out"/*.txt "$out"/*.json "$out"/*.exit
+cd "$src"
+
+"$bin/winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --sim --duration 0.2 \
+  --candump "$out/sim_full.log" > "$out/sim.txt"
+head -3000 "$out/sim_full.log" > "$out/sim.log"
+printf '%s\n' '(0000000005.000000) A 049#R8' '(0000000005.000100) B 12345678#' '(0000000005.000200) A 7FF#' \
+  '(0000000005.000300) B 06E#0000C03F' '(0000000005.000400) A 123#R' >> "$out/sim.log"
+
+runner=()
+if ! /usr/bin/python3 -c 'import socket; socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)' 2>/dev/null \
+   || ! ip link show vcan0 >/dev/null 2>&1; then
+  runner=(tools/vcan-vm --timeout 300 --share "$out" --share "$src" --)
+fi
+# candump writes to the guest's tmpfs (a line at a time to the 9p share is
+# slow under TCG, and a candump that falls behind loses what is still in its
+# socket when stopped), with a raised receive buffer (-r), and stops by
+# itself once the interfaces are quiet (-T) so that it empties its backlog.
+"${runner[@]}" sh -c "
+  candump -L -r 8388608 -T 1500 vcan0 vcan1 > /tmp/played.log 2> '$out/candump1.txt' &
+  dump=\$!
+  sleep 0.5
+  canplayer -s 1 -I '$out/sim.log' vcan0=A vcan1=B; echo \$? > '$out/canplayer.exit'
+  wait \$dump
+  cp /tmp/played.log '$out/played.log'
+  candump -L -r 8388608 -T 1500 vcan0 vcan1 > /tmp/wire.log 2> '$out/candump2.txt' &
+  dump=\$!
+  '$bin/winchsim' serve --config config/paper.yaml --can vcan0,vcan1 --duration 30 > '$out/serve.txt' 2>&1 &
+  serve=\$!
+  sleep 1
+  '$bin/winchctl' --config config/paper.yaml --gains config/gains/tuned.yaml --can vcan0,vcan1 --rate $rate \
+      --scenario paper-smooth --duration 2 --candump '$out/fw.log' --log '$out/fw.csv' --metrics '$out/fw.json' \
+      > '$out/fw.txt' 2>&1; echo \$? > '$out/fw.exit'
+  kill \$serve; wait \$serve
+  wait \$dump
+  cp /tmp/wire.log '$out/wire.log'
+"
+"$bin/winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --replay "$out/fw.log" --can vcan0,vcan1 \
+  --log "$out/replay.csv" > "$out/replay.txt" 2>&1 && echo 0 > "$out/replay.exit" || echo $? > "$out/replay.exit"
+cat "$out/replay.txt"
+
+/usr/bin/python3 - "$out" <<'PY'
+import bisect, csv, difflib, json, sys
+out = sys.argv[1]
+problems = []
+
+def frames(path, names=None):
+    per = {}
+    for line in open(path):
+        if not line.startswith("("):
+            continue
+        t, iface, frame = line.split()
+        per.setdefault(names.get(iface, iface) if names else iface, []).append((float(t[1:-1]), frame))
+    return per
+
+# 1. canplayer: the recording, replayed.
+if int(open(f"{out}/canplayer.exit").read()) != 0:
+    problems.append("canplayer failed")
+sent = frames(f"{out}/sim.log")
+played = frames(f"{out}/played.log", {"vcan0": "A", "vcan1": "B"})
+for iface in ("A", "B"):
+    a, b = [f for _, f in sent.get(iface, [])], [f for _, f in played.get(iface, [])]
+    if a != b:
+        problems.append(f"canplayer on {iface}: {len(b)} frames captured for {len(a)} in the log, or not the same")
+        continue
+    m = sum(1 for t, _ in sent[iface] if t < 4.0)  # the recording, without the kinds appended at 5 s
+    span_log = sent[iface][m - 1][0] - sent[iface][0][0]
+    span_wire = played[iface][m - 1][0] - played[iface][0][0]
+    print(f"canplayer {iface}: {len(a)} frames identical and in order; span {span_log:.3f} s in the log, "
+          f"{span_wire:.3f} s on the wire")
+    if abs(span_wire - span_log) > 0.05 * span_log + 0.01:
+        problems.append(f"canplayer on {iface}: span {span_wire:.3f} s for {span_log:.3f} s")
+
+# 2. winchctl --can --candump against the kernel's view.
+# (The firmware's own run is hil.two_process_vcan's to judge: here a third
+# process, candump, shares the emulated CPUs, and a late rig can end the
+# run in FAULT encoder_stale. What it sent and received is still recorded.)
+fw = json.load(open(f"{out}/fw.json"))
+print(f"winchctl --can: final state {fw['final_state']} ({fw['fault']}), {fw['periods']} periods")
+if fw["candump"]["frames_dropped"] != 0:
+    problems.append(f"{fw['candump']['frames_dropped']} frames not recorded")
+host_cmds = {0x02, 0x07, 0x0B, 0x0E, 0x0F, 0x16, 0x18}  # host -> drive commands (docs/can_protocol.md)
+def split(seq):
+    cmd = lambda f: int(f.split("#")[0], 16) & 0x1F
+    return ([f for _, f in seq if cmd(f) in host_cmds], [f for _, f in seq if cmd(f) not in host_cmds])
+rec = frames(f"{out}/fw.log")
+wire = frames(f"{out}/wire.log")
+for iface in ("vcan0", "vcan1"):
+    rc, rd = split(rec.get(iface, []))
+    wc, wd = split(wire.get(iface, []))
+    # The wire goes on (the rig) before and after the firmware's run: the
+    # recording is one stretch of it, less the frames the firmware's socket
+    # lost before the loop read them (its rx_overflow: under TCG a late
+    # period lets the receive queue fill).
+    lost = next(b["rx_overflow"] for b in fw["buses"] if b["name"] == iface)
+    # The recording must be a subsequence of the wire: match each recorded
+    # frame to the earliest equal wire frame after the previous match. Greedy
+    # earliest matching leaves the fewest wire frames unmatched between the
+    # first and last match (a rig at rest repeats identical frames, which an
+    # alignment by similarity may pair with later copies, inventing gaps).
+    j, first, gaps, subseq = 0, None, 0, True
+    for f in rd:
+        k = j
+        while k < len(wd) and wd[k] != f:
+            k += 1
+        if k == len(wd):
+            subseq = False
+            break
+        if first is None:
+            first = k
+        else:
+            gaps += k - j
+        j = k + 1
+    ok_c = rc == wc
+    ok_d = bool(rd) and subseq and gaps <= lost
+    print(f"--candump {iface}: {len(rc)} commands ({'same as' if ok_c else 'NOT'} the wire's {len(wc)}), "
+          f"{len(rd)} drive frames ({'a stretch of' if ok_d else 'NOT in'} the wire's {len(wd)}; "
+          f"{gaps} missing inside, the socket lost {lost})")
+    if not (ok_c and ok_d) or len(rc) < 8:  # at least the arming commands
+        problems.append(f"--candump {iface}: the recording is not what the wire carried")
+
+# 3. --replay of the recording.
+if int(open(f"{out}/replay.exit").read()) != 0:
+    problems.append("winchctl --replay failed")
+else:
+    rows = list(csv.DictReader(open(f"{out}/replay.csv")))
+    fwrows = list(csv.DictReader(open(f"{out}/fw.csv")))
+    ts = [float(r["t_s"]) for r in rows]
+    # Through PRETENSION (the grab lifts off its support and barely moves)
+    # each firmware period's FK against the replay's evaluations around it
+    # (under TCG the loop wakes late and drains what arrived meanwhile): a
+    # period whose drain ended on a complete set of estimates is one of the
+    # replay's evaluations exactly (to the CSV's 9 digits); the others mix
+    # two sets. In fast motion the in-process tests (exact) are the judge.
+    K = ("xe_m", "ye_m", "ze_m")
+    diffs = []
+    for prev, r in zip(fwrows, fwrows[1:]):
+        if r["state"] != "PRETENSION" or prev["state"] != "PRETENSION":  # the entering period: ARMING's telemetry
+            continue
+        t = float(r["mono_s"])
+        lo, hi = bisect.bisect_left(ts, t - 0.02), bisect.bisect_right(ts, t + 0.02)
+        if lo < hi:
+            diffs.append(min(max(abs(float(r[k]) - float(rows[i][k])) for k in K) for i in range(lo, hi)))
+    exact = sum(1 for d in diffs if d == 0.0)
+    worst = max(diffs, default=0.0)
+    print(f"--replay: {len(rows)} rows; {len(diffs)} PRETENSION periods, {exact} of them one of the replay's "
+          f"evaluations exactly, all within {1e3 * worst:.3f} mm")
+    reached = any(r["state"] == "PRETENSION" for r in fwrows)
+    if not rows or (reached and (len(diffs) < 20 or 2 * exact < len(diffs) or worst > 1e-3)):
+        problems.append(f"--replay: PRETENSION FK not the firmware's ({exact} of {len(diffs)} exact, "
+                        f"worst {1e3 * worst:.3f} mm)")
+if problems:
+    print("FAILED: " + "; ".join(problems))
+    sys.exit(1)
+print("1 passed, 0 failed")
+PY
