@@ -26,7 +26,8 @@ CanFrame data_frame(std::uint32_t id, std::initializer_list<std::uint8_t> bytes,
   return f;
 }
 
-CandumpParse parse_ok(const std::string& line) {
+// A string_view: the parse result views into the text, so it must outlive p (literals do).
+CandumpParse parse_ok(std::string_view line) {
   const CandumpParse p = parse_candump_line(line);
   EXPECT_TRUE(p.ok) << line << ": " << p.error << " at column " << p.column;
   return p;
