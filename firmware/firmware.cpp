@@ -104,6 +104,12 @@ Firmware::Firmware(const RigConfig& config, std::span<CanBus* const> buses, cons
                         ", but only " + std::to_string(buses_.size()) + " bus(es) are connected");
     }
   }
+  distinct_bus_.assign(buses_.size(), true);
+  for (std::size_t b = 0; b < buses_.size(); ++b)
+    for (std::size_t a = 0; a < b; ++a)
+      if (buses_[a] == buses_[b]) distinct_bus_[b] = false;
+  error_passive_since_ns_.assign(buses_.size(), 0);
+  bus_off_since_ns_.assign(buses_.size(), 0);
   holding_tension_N_ = cycle_.holding_tensions(config.model.p_WHome).tension_N;
   last_good_p_WG_m_ = config.model.p_WHome;
 }
@@ -158,11 +164,8 @@ EncoderSample Firmware::encoders(std::int64_t now_ns) noexcept {
 }
 
 void Firmware::receive_all(std::int64_t) noexcept {
-  // Several config buses may share one CanBus: drain each distinct one once.
   for (std::size_t b = 0; b < buses_.size(); ++b) {
-    bool seen = false;
-    for (std::size_t a = 0; a < b; ++a) seen = seen || buses_[a] == buses_[b];
-    if (seen) continue;
+    if (!distinct_bus_[b]) continue;  // drained through its first config bus
     for (;;) {
       const std::size_t n = buses_[b]->drain(rx_buffer_);
       for (std::size_t k = 0; k < n; ++k) {
@@ -305,10 +308,8 @@ bool Firmware::check_buses(std::int64_t now_ns) noexcept {
   // controller restarting after restart-ms can come back in time).
   const std::int64_t bridge_ns = seconds_to_ns((sc.encoder_bridge_cycles + 1) * dt_s_);
   std::uint64_t rx_overflow = 0;
-  for (std::size_t b = 0; b < buses_.size() && b < bus_off_since_ns_.size(); ++b) {
-    bool seen = false;
-    for (std::size_t a = 0; a < b; ++a) seen = seen || buses_[a] == buses_[b];
-    if (seen) continue;
+  for (std::size_t b = 0; b < buses_.size(); ++b) {
+    if (!distinct_bus_[b]) continue;
     const BusState st = buses_[b]->state();
     rx_overflow += buses_[b]->counters().rx_overflow;
     std::int64_t& off_since = bus_off_since_ns_[b];

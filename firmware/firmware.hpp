@@ -209,6 +209,9 @@ class Firmware {
   std::unique_ptr<Controller> controller_;
   ControlCycle cycle_;
   std::vector<TimedFrame> rx_buffer_;
+  // Several config buses may share one CanBus: distinct_bus_[b] is true for
+  // the first config bus on its CanBus (drained and checked once).
+  std::vector<bool> distinct_bus_;
   double dt_s_;
 
   FirmwareState state_ = FirmwareState::kBoot;
@@ -227,11 +230,10 @@ class Firmware {
   double infeasible_s_ = 0.0, fk_bad_s_ = 0.0;
   std::array<double, kNumCables> slack_s_{};
   int send_failure_run_ = 0;
-  std::uint64_t send_failures_before_ = 0;
   std::uint64_t rx_overflow_start_ = 0;
   bool rx_overflow_started_ = false;
-  std::array<std::int64_t, 8> error_passive_since_ns_{};  // per bus, 0: not error-passive
-  std::array<std::int64_t, 8> bus_off_since_ns_{};
+  std::vector<std::int64_t> error_passive_since_ns_;  // per bus, 0: not error-passive
+  std::vector<std::int64_t> bus_off_since_ns_;        // per bus, 0: not bus-off
   bool stop_requested_ = false;
   bool started_ = false;
   std::int64_t t0_ns_ = 0, state_since_ns_ = 0, tracking_start_ns_ = 0;
