@@ -4,6 +4,8 @@
 
 #include <vector>
 
+#include "control/histogram.hpp"
+
 namespace cdpr {
 
 struct LatencyStats {
@@ -18,7 +20,15 @@ struct LoopTiming {
   long overruns = 0;                 // deadlines missed: a wake-up n periods late skips n deadlines
 };
 
-// p50/p99/max (nearest rank) of a sample; sorts it. Zeros for an empty one.
+// Loops record their timings into fixed-memory histograms (no allocation,
+// memory independent of the run's length) at this resolution.
+inline constexpr double kLatencyUnit_us = 0.01;
+
+// p50/p99 (nearest rank, within the histogram's 0.8 %) and the exact max.
+// Zeros for an empty one.
+[[nodiscard]] LatencyStats latency_stats(const LogHistogram& h) noexcept;
+
+// The same from a stored sample (sorts it): exact.
 [[nodiscard]] LatencyStats latency_stats(std::vector<double>& v);
 
 }  // namespace cdpr

@@ -48,13 +48,9 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
 
   FirmwareSimResult res;
   if (opt.keep_log) res.log.reserve(tracking_steps);
-  MetricsAccumulator acc(opt.settle_s, dt_s, tracking_steps);
-  std::vector<double> wake_us, period_us, rx_to_tx_us;
-  rx_to_tx_us.reserve(static_cast<std::size_t>(max_steps));
-  if (opt.realtime) {
-    wake_us.reserve(static_cast<std::size_t>(max_steps));
-    period_us.reserve(static_cast<std::size_t>(max_steps));
-  }
+  MetricsAccumulator acc(opt.settle_s, dt_s);
+  // Fixed memory whatever the run's length (a one-hour soak included).
+  LogHistogram wake_us(kLatencyUnit_us), period_us(kLatencyUnit_us), rx_to_tx_us(kLatencyUnit_us);
   std::vector<BusLoadMark> marks(wires.size());
   bool tracking_seen = false;
   bool landing_seen = false;  // from LANDING on, touching the floor is the plan
@@ -72,8 +68,8 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
     std::int64_t missed = 0;
     if (!opt.realtime) overran = false;
     if (opt.realtime) {
-      wake_us.push_back(wake_latency_us);
-      if (k > 0) period_us.push_back(1e-3 * static_cast<double>(woke_ns - last_wake_ns));
+      wake_us.record(wake_latency_us);
+      if (k > 0) period_us.record(1e-3 * static_cast<double>(woke_ns - last_wake_ns));
       // Woke more than a period late: the deadlines that already passed are
       // skipped and counted as overruns (as cyclictest does), not run back
       // to back; the rig's plant advances over the skipped time.
@@ -107,7 +103,7 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
       fw.request_stop();
     fw.step(fw_now_ns, overran);
     const FirmwareTelemetry& tm = fw.telemetry();
-    if (tm.rx_to_tx_us >= 0.0) rx_to_tx_us.push_back(tm.rx_to_tx_us);
+    if (tm.rx_to_tx_us >= 0.0) rx_to_tx_us.record(tm.rx_to_tx_us);
     const PlantTruth after = rig.truth();
     // The firmware stepped half-way through the rig's step: compare what it
     // used with the true state at that instant.

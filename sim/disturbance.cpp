@@ -56,6 +56,13 @@ Disturbance::Disturbance(const DisturbanceParams& params) : params_(params) {
   require(params.constant_N.allFinite(), "constant_N must be finite");
   require(std::isfinite(params.added_mass_kg) && params.added_mass_kg >= 0.0, "added_mass_kg must be finite and >= 0");
   require(std::isfinite(params.pickup_time_s), "pickup_time_s must be finite");
+  require(std::isfinite(params.payload_hold_s) && params.payload_hold_s >= 0.0,
+          "payload_hold_s must be finite and >= 0");
+  require(std::isfinite(params.payload_period_s) && params.payload_period_s >= 0.0,
+          "payload_period_s must be finite and >= 0");
+  require(params.payload_period_s == 0.0 ||
+              (params.payload_hold_s > 0.0 && params.payload_period_s > params.payload_hold_s),
+          "payload_period_s needs 0 < payload_hold_s < payload_period_s");
   require(std::isfinite(params.noise_std_N) && params.noise_std_N >= 0.0, "noise_std_N must be finite and >= 0");
   if (params.noise_std_N > 0.0) {
     require(std::isfinite(params.noise_hold_s) && params.noise_hold_s > 0.0,
@@ -111,7 +118,10 @@ Vec3 Disturbance::force_N(double t_s, NoiseMemo& memo) const noexcept {
 }
 
 double Disturbance::added_mass_kg(double t_s) const noexcept {
-  return (t_s >= params_.pickup_time_s) ? params_.added_mass_kg : 0.0;
+  if (!(t_s >= params_.pickup_time_s)) return 0.0;
+  double since_s = t_s - params_.pickup_time_s;
+  if (params_.payload_period_s > 0.0) since_s = std::fmod(since_s, params_.payload_period_s);
+  return (params_.payload_hold_s == 0.0 || since_s < params_.payload_hold_s) ? params_.added_mass_kg : 0.0;
 }
 
 }  // namespace cdpr

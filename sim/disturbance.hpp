@@ -27,6 +27,12 @@ struct DisturbanceParams {
   // continuous, i.e. the payload is taken to move with the grab when caught).
   double added_mass_kg = 0.0;
   double pickup_time_s = 0.0;
+  // Put down again after payload_hold_s (0: kept for good), and picked up
+  // anew every payload_period_s (0: once; else > payload_hold_s): the
+  // payload is on the grab for t >= pickup_time_s with
+  // (t - pickup_time_s) mod payload_period_s < payload_hold_s.
+  double payload_hold_s = 0.0;
+  double payload_period_s = 0.0;
 
   // Seeded Gaussian force noise, std noise_std_N per axis, piecewise constant
   // over intervals [k h, (k+1) h), h = noise_hold_s. The value of interval k

@@ -22,10 +22,7 @@ Vec3 lumped_disturbance_N(const RigModel& model, const Vec3& p_before_m, const V
   return model.mass_kg * (v_after_mps - v_before_mps) / dt_s + G0_N - W * tension_cmd_N;
 }
 
-MetricsAccumulator::MetricsAccumulator(double settle_s, double dt_s, std::size_t expected_steps)
-    : settle_s_(settle_s), dt_s_(dt_s) {
-  step_ns_.reserve(std::max<std::size_t>(expected_steps, 1));
-}
+MetricsAccumulator::MetricsAccumulator(double settle_s, double dt_s) : settle_s_(settle_s), dt_s_(dt_s) {}
 
 void MetricsAccumulator::add(double t, const Vec3& e, const Vec3& ve, const Vec3& vd, const Vec4& T, bool feasible,
                              bool other_fault, double fk_residual_m, double step_ns) noexcept {
@@ -49,14 +46,7 @@ void MetricsAccumulator::add(double t, const Vec3& e, const Vec3& ve, const Vec3
   }
   if (other_fault) ++fault_cycles_;
   fk_residual_max_ = std::max(fk_residual_max_, fk_residual_m);
-  if (step_ns_.size() < step_ns_.capacity()) step_ns_.push_back(step_ns);
-}
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  const auto k = static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
+  step_ns_.record(step_ns);
 }
 
 void write_text_file(const std::filesystem::path& path, const std::string& text) {
@@ -81,8 +71,8 @@ void MetricsAccumulator::finish(Metrics& m, double duration_s) const {
   m.tension_infeasible_cycles_after_settle = infeasible_after_settle_;
   m.fault_cycles = fault_cycles_;
   m.fk_residual_max_m = fk_residual_max_;
-  m.control_step_ns_median = percentile(step_ns_, 0.5);
-  m.control_step_ns_p99 = percentile(step_ns_, 0.99);
+  m.control_step_ns_median = step_ns_.quantile(0.5);
+  m.control_step_ns_p99 = step_ns_.quantile(0.99);
   if (m.diverged) {
     m.rms_position_error_m = Vec3::Constant(1e9);
     m.max_position_error_m = Vec3::Constant(1e9);

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "control/histogram.hpp"
 #include "control/rig_model.hpp"
 #include "control/types.hpp"
 
@@ -53,7 +54,7 @@ struct Metrics {
 // Running accumulators: metrics need no stored log. add() once per period.
 class MetricsAccumulator {
  public:
-  MetricsAccumulator(double settle_s, double dt_s, std::size_t expected_steps);
+  MetricsAccumulator(double settle_s, double dt_s);
   // e = true position - reference, ve = true velocity - reference velocity.
   void add(double t_s, const Vec3& e, const Vec3& ve, const Vec3& v_ref, const Vec4& tension_cmd_N,
            bool tension_feasible, bool other_fault, double fk_residual_m, double step_ns) noexcept;
@@ -71,11 +72,8 @@ class MetricsAccumulator {
   double tmin_ = 1e300, tmax_ = -1e300;
   long infeasible_ = 0, infeasible_after_settle_ = 0, fault_cycles_ = 0;
   double fk_residual_max_ = 0.0;
-  std::vector<double> step_ns_;
+  LogHistogram step_ns_{1.0};  // fixed memory: runs of any length
 };
-
-// q-quantile (0..1) of a sample, nearest rank; 0 for an empty one.
-[[nodiscard]] double percentile(std::vector<double> v, double q);
 
 // Writes text to a file, creating its folder; throws with the path on failure.
 void write_text_file(const std::filesystem::path& path, const std::string& text);

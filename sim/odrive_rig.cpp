@@ -89,6 +89,10 @@ const RigConfig& checked(const RigConfig& cfg, std::span<CanBus* const> buses, c
   require(f.bus_off_bus >= -1 && f.bus_off_bus < static_cast<int>(buses.size()),
           "faults.bus_off_bus must be -1 or a bus index");
   require(std::isfinite(f.bus_off_at_s), "faults.bus_off_at_s must be finite");
+  require(f.creep_rate_mps.allFinite() && (f.creep_rate_mps.array().abs() <= 1e-3).all(),
+          "faults.creep_rate_mps must be finite, within +-1 mm/s");
+  check_fault_axis(f.slip_axis, f.slip_at_s, "slip_axis");
+  require(std::isfinite(f.slip_m) && std::abs(f.slip_m) <= 1.0, "faults.slip_m must be finite, within +-1 m");
   return cfg;
 }
 
@@ -445,6 +449,11 @@ void SimulatedRig::step(std::int64_t now_ns, double dt_s) noexcept {
       a.st.rebooting = false;
       a.next_heartbeat_ns = now_ns;  // the first heartbeat right after boot
     }
+  }
+  if (faults_.slip_axis >= 0 || !faults_.creep_rate_mps.isZero(0.0)) {
+    Vec4 slip_m = faults_.creep_rate_mps * t_s;
+    if (faults_.slip_axis >= 0 && t_s >= faults_.slip_at_s) slip_m(faults_.slip_axis) += faults_.slip_m;
+    plant_->set_cable_slip_m(slip_m);
   }
   if (faults_.error_axis >= 0 && !error_injected_ && t_s >= faults_.error_at_s) {
     error_injected_ = true;

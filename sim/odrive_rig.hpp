@@ -95,6 +95,11 @@
 //     disarms with error_code (can be cleared and re-armed).
 //   silent_axis / silent_from_s: from then on that node sends nothing (it
 //     still receives and acts, including its watchdog).
+//   creep_rate_mps: rope creep; slip_axis / slip_at_s / slip_m: a rope that
+//     slips on its drum. Cable i is longer than its drum angle says by
+//     creep_rate_mps(i) t (+ slip_m for the slipping axis from slip_at_s on):
+//     Plant::set_cable_slip_m, every step. The encoders keep counting the
+//     drum; the firmware only sees it through the forward kinematics.
 //   bus_off_bus / bus_off_at_s: from then on the rig neither sends on that
 //     bus nor reads it (frames are drained and discarded): its drives hear
 //     nothing, so their watchdogs idle them. (A VirtualBus can additionally
@@ -141,6 +146,10 @@ struct RigFaults {
   double silent_from_s = 0.0;
   int bus_off_bus = -1;  // index into the buses, -1 = off
   double bus_off_at_s = 0.0;
+  Vec4 creep_rate_mps = Vec4::Zero();  // |.| <= 1e-3: rope creep, cable i longer by rate_i * t than its drum says
+  int slip_axis = -1;                  // 0..3, -1 = off: the rope slips on that drum
+  double slip_at_s = 0.0;
+  double slip_m = 0.02;  // |.| <= 1: by this much, at once (positive: paid out)
   std::uint64_t seed = 0;
 };
 

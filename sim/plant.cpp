@@ -195,7 +195,7 @@ EncoderSample IdealPlant::encoders() const noexcept {
     const double ex = x_(0) - ax_(i), ey = x_(1) - ay_(i), ez = x_(2) - az_(i);
     const double len = std::sqrt(ex * ex + ey * ey + ez * ez);
     const double len_rate = len > kMinLength_m ? (ex * x_(3) + ey * x_(4) + ez * x_(5)) / len : 0.0;
-    s.motor_turns(i) = (len - length0_m_(i)) / metres_per_turn_(i);
+    s.motor_turns(i) = (len - slip_m_(i) - length0_m_(i)) / metres_per_turn_(i);
     s.motor_turns_per_s(i) = len_rate / metres_per_turn_(i);
   }
   return s;
@@ -286,7 +286,7 @@ void WinchPlant::set_brakes(const std::array<bool, kNumCables>& engaged) noexcep
 }
 
 Vec4 WinchPlant::unstretched_length_m() const noexcept {
-  return (l0_m_ + radius_m_ * x_.segment<4>(6).array()).max(kMinUnstretched_m).matrix();
+  return (l0_m_ + slip_m_.array() + radius_m_ * x_.segment<4>(6).array()).max(kMinUnstretched_m).matrix();
 }
 
 WinchPlant::State WinchPlant::derivative(const State& x, const Eigen::Array4d& drive_Nm, const Vec3& force_N,
@@ -301,7 +301,7 @@ WinchPlant::State WinchPlant::derivative(const State& x, const Eigen::Array4d& d
   const Eigen::Array4d len = (ex * ex + ey * ey + ez * ez).sqrt().max(kMinLength_m);
   const Eigen::Array4d inv_len = len.inverse();
   const Eigen::Array4d len_rate = (ex * vx + ey * vy + ez * vz) * inv_len;
-  const Eigen::Array4d l = (l0_m_ + radius_m_ * psi).max(kMinUnstretched_m);
+  const Eigen::Array4d l = (l0_m_ + slip_m_.array() + radius_m_ * psi).max(kMinUnstretched_m);
   const Eigen::Array4d inv_l = l.inverse();
   const Eigen::Array4d stretch = len - l;
   const Eigen::Array4d stretch_rate = len_rate - radius_m_ * omega;

@@ -12,7 +12,8 @@
 //
 // WinchPlant: elastic cables on winch drums. Drum angle psi_i in the pay-out
 // sense, true radius r_i = drum_radius_m * (1 + err.drum_radius_fraction):
-//   l_i = l0_i + r_i psi_i                     unstretched length pulley -> grab
+//   l_i = l0_i + s_i + r_i psi_i               unstretched length pulley -> grab
+//                                              (s_i: creep / slip, set_cable_slip_m)
 //   delta_i = L_i(q) - l_i,  delta_i' = (J q')_i - r_i psi_i'
 //   k_i = EA / l_i,  c_i = 2 zeta sqrt(k_i m(t))   (zeta: damping ratio of the
 //                                                   single-cable axial mode with
@@ -86,12 +87,21 @@ class Plant {
   // its present length, EA from the model, that only pulls), and its motor
   // torque no longer acts. Releasing frees the drum.
   virtual void set_brakes(const std::array<bool, kNumCables>& engaged) noexcept = 0;
+  // Cable paid out past what the drum angle says (slow creep of the rope, a
+  // slip of the rope on its drum), per cable, m; set every step by the rig.
+  // Winch plant: the unstretched length is l_i = l0_i + slip_i + r_i psi_i,
+  // so the cable sags by it. Ideal plant (rigid cables, a force source):
+  // only the encoders see it, turns = (L_i(q) - slip_i - L_i(q0)) / metres
+  // per turn. Either way the firmware's lengths are short by slip_i.
+  void set_cable_slip_m(const Vec4& slip_m) noexcept { slip_m_ = slip_m; }
+  [[nodiscard]] const Vec4& cable_slip_m() const noexcept { return slip_m_; }
   void set_floor(const FloorContact& floor) noexcept { floor_ = floor; }
   [[nodiscard]] const FloorContact& floor() const noexcept { return floor_; }
 
  protected:
   FloorContact floor_{};
   std::array<bool, kNumCables> braked_{};
+  Vec4 slip_m_ = Vec4::Zero();
 };
 
 class IdealPlant final : public Plant {

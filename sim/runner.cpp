@@ -85,7 +85,7 @@ RunResult run_closed_loop(const RigConfig& cfg, const Scenario& sc, const RunOpt
     hold_torque_Nm(i) = motor_torque_for_tension_Nm(model.winch[i], hold.tension_N(i));
   command_delay.reset(hold_torque_Nm);
 
-  MetricsAccumulator acc(settle_s, dt_s, static_cast<std::size_t>(n_steps));
+  MetricsAccumulator acc(settle_s, dt_s);
   Metrics& m = result.metrics;
 
   if (opt.on_loop_begin) opt.on_loop_begin(opt.hook_context);

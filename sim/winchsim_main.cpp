@@ -121,6 +121,9 @@ int main(int argc, char** argv) {
   srv->add_option("--fault-error-at", srv_faults.error_at_s, "rig time of the axis error, s");
   srv->add_option("--fault-silent-axis", srv_faults.silent_axis, "axis 0..3 that falls silent");
   srv->add_option("--fault-silent-from", srv_faults.silent_from_s, "rig time it falls silent, s");
+  srv->add_option("--fault-slip-axis", srv_faults.slip_axis, "axis 0..3 whose rope slips on its drum");
+  srv->add_option("--fault-slip-at", srv_faults.slip_at_s, "rig time of the slip, s");
+  srv->add_option("--fault-slip-m", srv_faults.slip_m, "length of the slip, m (default 0.02)");
   srv->add_option("--fault-bus-off", srv_faults.bus_off_bus, "bus index that goes bus-off");
   srv->add_option("--fault-bus-off-at", srv_faults.bus_off_at_s, "rig time of the bus-off, s");
 

@@ -9,6 +9,7 @@ include(GoogleTest)
 #           kernel has no CAN), one ctest entry per executable so the VM boots once
 #   tools : scripts (plots, formatting)
 #   faults: the fault-injection campaign (tests/faults, docs/safety.md)
+#   soak  : one simulated hour of pick-and-place, creep and a drum slip (tests/soak)
 #   slow  : long simulation suites, run separately (ctest -L slow); not in the default run
 #
 # The tests that run threads: a ThreadSanitizer build (CDPR_TSAN, preset
@@ -56,6 +57,8 @@ cdpr_add_test_dir(sim "sim" cdpr_sim)
 cdpr_add_test_dir(firmware "sim" cdpr_firmware_sim)
 # The fault-injection campaign (docs/safety.md): ctest -L faults
 cdpr_add_test_dir(faults "faults" cdpr_firmware_sim)
+# The one-hour soak on the virtual clock (docs/safety.md): ctest -L soak
+cdpr_add_test_dir(soak "soak" cdpr_firmware_sim)
 
 find_program(CDPR_DEBIAN_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 

@@ -55,6 +55,46 @@ TEST(Disturbance, PayloadMassStepsUpAtPickupTime) {
   EXPECT_TRUE(CompareMatrices(d.force_N(9.0), Vec3::Zero(), 0.0));  // mass only, no force
 }
 
+TEST(Disturbance, PayloadIsPutDownAfterItsHoldAndPickedUpAgainEveryPeriod) {
+  DisturbanceParams p;
+  p.added_mass_kg = 0.4;
+  p.pickup_time_s = 10.0;
+  p.payload_hold_s = 6.0;
+  p.payload_period_s = 20.0;
+  const Disturbance d(p);
+  EXPECT_EQ(d.added_mass_kg(9.9), 0.0);
+  EXPECT_EQ(d.added_mass_kg(10.0), 0.4);
+  EXPECT_EQ(d.added_mass_kg(15.9), 0.4);
+  EXPECT_EQ(d.added_mass_kg(16.1), 0.0);
+  EXPECT_EQ(d.added_mass_kg(29.9), 0.0);
+  EXPECT_EQ(d.added_mass_kg(30.1), 0.4);
+  EXPECT_EQ(d.added_mass_kg(2010.5), 0.4);  // the 101st pickup
+  EXPECT_EQ(d.added_mass_kg(2016.5), 0.0);
+}
+
+TEST(Disturbance, PayloadHoldWithoutPeriodPutsItDownOnce) {
+  DisturbanceParams p;
+  p.added_mass_kg = 0.4;
+  p.pickup_time_s = 1.0;
+  p.payload_hold_s = 2.0;
+  const Disturbance d(p);
+  EXPECT_EQ(d.added_mass_kg(2.0), 0.4);
+  EXPECT_EQ(d.added_mass_kg(3.5), 0.0);
+  EXPECT_EQ(d.added_mass_kg(1e4), 0.0);
+}
+
+TEST(Disturbance, RejectsAPayloadPeriodNotLongerThanItsHold) {
+  DisturbanceParams p;
+  p.added_mass_kg = 0.4;
+  p.payload_period_s = 5.0;
+  EXPECT_THROW(Disturbance{p}, std::invalid_argument);  // no hold
+  p.payload_hold_s = 5.0;
+  EXPECT_THROW(Disturbance{p}, std::invalid_argument);  // hold == period
+  p.payload_hold_s = -1.0;
+  p.payload_period_s = 0.0;
+  EXPECT_THROW(Disturbance{p}, std::invalid_argument);
+}
+
 DisturbanceParams noise_params(std::uint64_t seed) {
   DisturbanceParams p;
   p.noise_std_N = 0.05;

@@ -524,6 +524,40 @@ FloorContact floor_at(double z_m) {
   return f;
 }
 
+TEST(IdealPlant, ACableSlipShortensWhatTheEncoderSaysAndLeavesTheGrabAlone) {
+  const RigModel m = paper_rig();
+  IdealPlant p(m, {}, 5e-4);
+  const Vec4 t0 = gravity_holding_tension_N(m, kCentre_m, m.mass_kg);
+  p.reset(kCentre_m, t0);
+  p.set_cable_slip_m(Vec4(0.0, 0.02, 0.0, 0.0));
+  run(p, 0.0, 100, holding_torque_Nm(m, t0), Disturbance{});
+  EXPECT_TRUE(CompareMatrices(p.truth().p_WG_m, kCentre_m, 1e-9));  // a force source: the grab does not move
+  const Vec4 turns = p.encoders().motor_turns;
+  EXPECT_NEAR(turns(1) * metres_per_motor_turn(m.winch[1]), -0.02, 1e-12);
+  EXPECT_NEAR(turns(0), 0.0, 1e-9);
+}
+
+TEST(WinchPlant, UnderTorqueControlTheDrumsWindASlipBackInSoTheEncodersAreShortByIt) {
+  const RigModel m = paper_rig();
+  WinchPlant p(m, {}, 5e-4);
+  const Vec4 t0 = gravity_holding_tension_N(m, kCentre_m, m.mass_kg);
+  p.reset(kCentre_m, t0);
+  const Vec4 before = p.unstretched_length_m();
+  const Vec4 slip_m(0.01, 0.0, 0.005, 0.0);
+  p.set_cable_slip_m(slip_m);
+  EXPECT_TRUE(CompareMatrices(p.unstretched_length_m(), before + slip_m, 1e-12));
+  // The torques keep pulling with the holding tensions: each drum winds in
+  // until its cable carries them again, so the grab comes back to where it
+  // was and the drum angles (the encoders) are short by the slip.
+  run(p, 0.0, 20000, holding_torque_Nm(m, t0), Disturbance{});
+  const PlantTruth tr = p.truth();
+  EXPECT_TRUE(CompareMatrices(tr.p_WG_m, kCentre_m, 2e-4)) << tr.p_WG_m.transpose();
+  EXPECT_TRUE(CompareMatrices(tr.tension_N, t0, 0.05));
+  const Vec4 turns = p.encoders().motor_turns;
+  for (int i = 0; i < kNumCables; ++i)
+    EXPECT_NEAR(turns(i) * metres_per_motor_turn(m.winch[static_cast<std::size_t>(i)]), -slip_m(i), 2e-4) << i;
+}
+
 TEST(Plants, WithoutTorqueOrBrakesTheGrabFallsAndComesToRestOnTheFloor) {
   const RigModel m = paper_rig();
   for (bool winch : {false, true}) {
