@@ -92,6 +92,10 @@ const RigConfig& checked(const RigConfig& cfg, std::span<CanBus* const> buses, c
   require(f.creep_rate_mps.allFinite() && (f.creep_rate_mps.array().abs() <= 1e-3).all(),
           "faults.creep_rate_mps must be finite, within +-1 mm/s");
   check_fault_axis(f.slip_axis, f.slip_at_s, "slip_axis");
+  require(
+      !f.obstacle.enabled || (std::isfinite(f.obstacle.z_m) && f.obstacle.normal.allFinite() &&
+                              std::abs(f.obstacle.normal.norm() - 1.0) < 1e-9 && f.obstacle.stiffness_N_per_m > 0.0),
+      "faults.obstacle needs a finite offset, a unit normal and a positive stiffness");
   require(std::isfinite(f.slip_m) && std::abs(f.slip_m) <= 1.0, "faults.slip_m must be finite, within +-1 m");
   return cfg;
 }
@@ -137,6 +141,7 @@ SimulatedRig::SimulatedRig(const RigConfig& cfg, PlantKind plant, std::span<CanB
   floor.enabled = true;
   floor.z_m = cfg.sim.floor_z_m;
   plant_->set_floor(floor);
+  plant_->set_obstacle(faults.obstacle);
   sensors_.reset(true_encoders());
   reported_ = true_encoders();
 

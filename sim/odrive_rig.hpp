@@ -100,6 +100,8 @@
 //     creep_rate_mps(i) t (+ slip_m for the slipping axis from slip_at_s on):
 //     Plant::set_cable_slip_m, every step. The encoders keep counting the
 //     drum; the firmware only sees it through the forward kinematics.
+//   obstacle: a plane in the workspace (e.g. a wall) that the grab runs
+//     into; contact as the floor's (sim/plant.hpp), from the start.
 //   bus_off_bus / bus_off_at_s: from then on the rig neither sends on that
 //     bus nor reads it (frames are drained and discarded): its drives hear
 //     nothing, so their watchdogs idle them. (A VirtualBus can additionally
@@ -149,7 +151,8 @@ struct RigFaults {
   Vec4 creep_rate_mps = Vec4::Zero();  // |.| <= 1e-3: rope creep, cable i longer by rate_i * t than its drum says
   int slip_axis = -1;                  // 0..3, -1 = off: the rope slips on that drum
   double slip_at_s = 0.0;
-  double slip_m = 0.02;  // |.| <= 1: by this much, at once (positive: paid out)
+  double slip_m = 0.02;     // |.| <= 1: by this much, at once (positive: paid out)
+  FloorContact obstacle{};  // a plane the firmware does not know of (Plant::set_obstacle), off by default
   std::uint64_t seed = 0;
 };
 

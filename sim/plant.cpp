@@ -60,17 +60,19 @@ void validate_common(const RigModel& model, const ModelError& err, const char* w
 
 Vec3 floor_force_N(const FloorContact& floor, double mass_kg, const Vec3& p, const Vec3& v) noexcept {
   if (!floor.enabled) return Vec3::Zero();
-  const double depth_m = floor.z_m - p.z();
+  const Vec3& n = floor.normal;
+  const double depth_m = floor.z_m - n.dot(p);
   if (!(depth_m > 0.0)) return Vec3::Zero();
   const double c = 2.0 * floor.damping_ratio * std::sqrt(floor.stiffness_N_per_m * mass_kg);
-  const double normal_N = std::max(0.0, floor.stiffness_N_per_m * depth_m - c * v.z());
-  Vec3 f(0.0, 0.0, normal_N);
-  // Sideways: viscous, capped at the Coulomb limit mu N.
-  const double speed = std::hypot(v.x(), v.y());
+  const double v_normal = n.dot(v);
+  const double normal_N = std::max(0.0, floor.stiffness_N_per_m * depth_m - c * v_normal);
+  Vec3 f = normal_N * n;
+  // Along the plane: viscous, capped at the Coulomb limit mu N.
+  const Vec3 v_along = v - v_normal * n;
+  const double speed = v_along.norm();
   if (speed > 0.0) {
     const double mag = std::min(floor.friction_damping_Ns_per_m * speed, floor.friction_coefficient * normal_N);
-    f.x() = -mag * v.x() / speed;
-    f.y() = -mag * v.y() / speed;
+    f -= (mag / speed) * v_along;
   }
   return f;
 }
@@ -148,7 +150,8 @@ IdealPlant::State IdealPlant::derivative(const State& x, const Vec4& tension_N, 
   }
   // T_i / L_i (near a pulley, |A_i - q| / L_i <= 1 keeps the force bounded by T_i).
   const Eigen::Array4d w = tension / len;
-  const Vec3 contact = floor_force_N(floor_, 1.0 / inv_mass_per_kg, x.head<3>(), x.tail<3>());
+  const Vec3 contact = floor_force_N(floor_, 1.0 / inv_mass_per_kg, x.head<3>(), x.tail<3>()) +
+                       floor_force_N(obstacle_, 1.0 / inv_mass_per_kg, x.head<3>(), x.tail<3>());
   State xd;
   xd.head<3>() = x.tail<3>();
   xd(3) = ((w * dx).sum() + force_N.x() + contact.x()) * inv_mass_per_kg;
@@ -210,6 +213,7 @@ PlantTruth IdealPlant::truth() const noexcept {
   t.a_WG_mps2 = xd.tail<3>();
   t.tension_N = acting_N;
   t.floor_force_N = floor_force_N(floor_, mass_end_kg_, t.p_WG_m, t.v_WG_mps);
+  t.obstacle_force_N = floor_force_N(obstacle_, mass_end_kg_, t.p_WG_m, t.v_WG_mps);
   t.braked = braked_;
   const Eigen::Array4d dx = ax_ - x_(0), dy = ay_ - x_(1), dz = az_ - x_(2);
   t.cable_length_m = (dx * dx + dy * dy + dz * dz).sqrt().matrix();
@@ -313,7 +317,8 @@ WinchPlant::State WinchPlant::derivative(const State& x, const Eigen::Array4d& d
   const Eigen::Array4d tension = raw.min(kSlackGate * stretch).max(0.0);
   const Eigen::Array4d w = tension * inv_len;  // force on the grab: -T_i e_i / L_i
   const double inv_m = 1.0 / mass_kg;
-  const Vec3 contact = floor_force_N(floor_, mass_kg, x.head<3>(), x.segment<3>(3));
+  const Vec3 contact = floor_force_N(floor_, mass_kg, x.head<3>(), x.segment<3>(3)) +
+                       floor_force_N(obstacle_, mass_kg, x.head<3>(), x.segment<3>(3));
   State xd;
   xd(0) = vx;
   xd(1) = vy;
@@ -381,6 +386,7 @@ PlantTruth WinchPlant::truth() const noexcept {
   t.mass_kg = mass_end_kg_;
   t.external_force_N = force_end_N_;
   t.floor_force_N = floor_force_N(floor_, mass_end_kg_, t.p_WG_m, t.v_WG_mps);
+  t.obstacle_force_N = floor_force_N(obstacle_, mass_end_kg_, t.p_WG_m, t.v_WG_mps);
   t.braked = braked_;
   return t;
 }

@@ -39,9 +39,14 @@ namespace cdpr {
 // the nominal mass, that only pushes up; sideways a viscous friction capped
 // at friction_coefficient times the normal force (Coulomb). Off by default:
 // the paper's experiment has no floor.
+// The same model serves any plane the grab can be pushed out of (an
+// obstacle the firmware does not know of, e.g. a wall): `normal` is the
+// plane's unit normal pointing out of the solid, the grab is in contact
+// where normal . p < z_m (so for the floor, normal +z: below z_m).
 struct FloorContact {
   bool enabled = false;
   double z_m = 0.0;
+  Vec3 normal = Vec3::UnitZ();
   double stiffness_N_per_m = 1e5;
   double damping_ratio = 1.0;
   double friction_coefficient = 0.5;
@@ -61,6 +66,7 @@ struct PlantTruth {
   double mass_kg = 0.0;                   // true mass now (payload included)
   Vec3 external_force_N = Vec3::Zero();   // d.force_N at the end of the last advance()
   Vec3 floor_force_N = Vec3::Zero();      // contact force of the floor now
+  Vec3 obstacle_force_N = Vec3::Zero();   // contact force of the obstacle now
   std::array<bool, kNumCables> braked{};  // winch brakes engaged
 };
 
@@ -97,9 +103,13 @@ class Plant {
   [[nodiscard]] const Vec4& cable_slip_m() const noexcept { return slip_m_; }
   void set_floor(const FloorContact& floor) noexcept { floor_ = floor; }
   [[nodiscard]] const FloorContact& floor() const noexcept { return floor_; }
+  // An obstacle plane (off by default), acting like the floor.
+  void set_obstacle(const FloorContact& obstacle) noexcept { obstacle_ = obstacle; }
+  [[nodiscard]] const FloorContact& obstacle() const noexcept { return obstacle_; }
 
  protected:
   FloorContact floor_{};
+  FloorContact obstacle_{};
   std::array<bool, kNumCables> braked_{};
   Vec4 slip_m_ = Vec4::Zero();
 };

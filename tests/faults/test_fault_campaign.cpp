@@ -46,10 +46,11 @@ struct Case {
 // firmware is told can differ from the hardware's (`told`).
 Case run_case(const std::string& name, const RigConfig& hardware, const RigFaults& rf,
               const FirmwareSideFaults& ff = {}, const RigConfig* told = nullptr, double duration_s = 8.0,
-              const std::string& scenario = "paper-smooth") {
+              const std::string& scenario = "paper-smooth", PlantKind plant = PlantKind::kIdeal) {
   const RigConfig& fw_cfg = told != nullptr ? *told : hardware;
   const Scenario sc = make_scenario(scenario, fw_cfg.model);
   FirmwareSimOptions opt;
+  opt.plant = plant;
   opt.firmware.tracking_duration_s = duration_s;
   opt.settle_s = sc.settle_s;
   opt.faults = rf;
@@ -183,6 +184,28 @@ TEST(FaultCampaign, FrozenEncoderIsCaughtByTheFkResidualWhileMoving) {
   expect_complete_log(c);
 }
 
+TEST(FaultCampaign, ARopeSlippingOnItsDrumAtSpeedIsCaughtByTheLengthsDisagreeing) {
+  RigFaults f;
+  f.slip_axis = 3;
+  f.slip_at_s = kInject_s;
+  f.slip_m = 0.03;
+  const RigConfig hw = rig(true);
+  const Case c = run_case("rope slips 30 mm on its drum", hw, f, {}, nullptr, 8.0, "paper-smooth", PlantKind::kWinch);
+  // Four lengths for three coordinates leave one residual: it says that the
+  // lengths disagree, not which cable is wrong. Moving at speed, another
+  // cable let out at its floor tension meets the slack rule first (both are
+  // untrusted feedback: the same reaction), as with the frozen encoder.
+  EXPECT_TRUE(c.r.fault == FirmwareFault::kFkResidual || c.r.fault == FirmwareFault::kSlackCable)
+      << firmware_fault_name(c.r.fault);
+  EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
+  EXPECT_GE(c.fault_t_s, kInject_s);
+  EXPECT_LT(c.fault_t_s - kInject_s, hw.safety.fk_residual_s + 0.15);  // the drum winds the slip in over ~0.1 s
+  EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
+  EXPECT_GT(c.r.min_z_m, 0.2);
+  EXPECT_FALSE(c.r.floor_hit);
+  expect_complete_log(c);
+}
+
 TEST(FaultCampaign, ShortBusOffIsBridgedAndTheRunEndsNormally) {
   FirmwareSideFaults ff;
   ff.bus = 1;
@@ -286,6 +309,39 @@ TEST(FaultCampaign, WrongDirectionWhilePretensioningSetsTheGrabBackDown) {
   EXPECT_EQ(c.r.fault, FirmwareFault::kDirectionCheck);
   EXPECT_EQ(c.r.reaction, FaultReaction::kSetDown);
   EXPECT_EQ(c.r.final_state, FirmwareState::kFault);
+  EXPECT_FALSE(c.r.floor_hit);
+  expect_complete_log(c);
+}
+
+// A wall the firmware does not know of at x = 2.5 m (paper-smooth swings to
+// x = 3 m at up to 3.5 m/s): the grab stops against it, the drum of cable 1
+// (A1, on the -x side), let out at its floor tension, runs on with its
+// inertia and pays out slack. Only the winch plant (elastic cables on drums
+// with inertia) can produce a slack cable; the ideal plant's cables are rigid.
+TEST(FaultCampaign, RunningIntoAnUnknownWallSlacksACableWhichIsCaughtAndDisarmsOntoTheBrakes) {
+  constexpr double kWall_m = 2.5;
+  RigFaults f;
+  f.obstacle.enabled = true;
+  f.obstacle.normal = Vec3(-1.0, 0.0, 0.0);  // solid at x > kWall_m
+  f.obstacle.z_m = -kWall_m;
+  const RigConfig hw = rig(true);
+  const Case c = run_case("unknown wall: slack cable", hw, f, {}, nullptr, 8.0, "paper-smooth", PlantKind::kWinch);
+  double contact_s = -1.0;
+  for (const SimLogRow& r : g_rows) {
+    if (r.truth.p_WG_m[0] > kWall_m) {
+      contact_s = r.fw.fw_t_s;
+      break;
+    }
+  }
+  ASSERT_GT(contact_s, 0.0);
+  std::printf("  contact at %.3f s, detected %.0f ms later\n", contact_s, 1e3 * (c.fault_t_s - contact_s));
+  EXPECT_EQ(c.r.fault, FirmwareFault::kSlackCable) << firmware_fault_name(c.r.fault);
+  EXPECT_EQ(c.r.fault_drive, 0);
+  EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
+  EXPECT_GE(c.fault_t_s, contact_s);
+  EXPECT_LT(c.fault_t_s - contact_s, 0.1);  // slack_s (50 ms) once the residual is over the home tolerance
+  EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
+  EXPECT_GT(c.r.min_z_m, 0.2);
   EXPECT_FALSE(c.r.floor_hit);
   expect_complete_log(c);
 }
