@@ -268,4 +268,111 @@ TrajectoryVerdict verify_trajectory(const RigModel& model, const Trajectory& tra
   return verdict;
 }
 
+TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSettings& st, const Trajectory& trajectory,
+                                    double duration_s, double step_s) {
+  TrajectoryVerdict verdict;
+  const bool settings_ok =
+      st.stop_decel_mps2 > 0.0 && std::isfinite(st.stop_decel_mps2) && st.fault_stop_decel_mps2 > 0.0 &&
+      std::isfinite(st.fault_stop_decel_mps2) && std::isfinite(st.stop_min_s) && st.stop_min_s >= 0.0 &&
+      st.landing_m.allFinite() && st.landing_speed_mps > 0.0 && std::isfinite(st.landing_speed_mps) &&
+      std::isfinite(st.landing_min_s) && st.landing_min_s >= 0.0 && std::isfinite(st.workspace_margin_m) &&
+      st.workspace_margin_m >= 0.0 && st.samples_per_path >= 2 && st.samples_per_path <= 1000 &&
+      st.tension_floor_N > 0.0 && st.tension_floor_N <= model.tension_min_N;
+  if (!std::isfinite(duration_s) || !(duration_s >= 0.0) || !std::isfinite(step_s) || !(step_s > 0.0) ||
+      !(duration_s / step_s <= 1e7) || !settings_ok) {
+    verdict.ok = false;
+    verdict.reason = TrajectoryViolation::kInvalidArguments;
+    verdict.message =
+        format("cannot verify the stop paths: duration %g s, step %g s, or the stop settings", duration_s, step_s);
+    return verdict;
+  }
+  TensionSettings tension;
+  tension.tension_min_N = st.tension_floor_N;
+  tension.tension_max_N = model.tension_max_N;
+  tension.tension_reference_N = model.tension_reference_N;
+  const double orientation = hull_orientation(model);
+  const double h_m = lowest_pulley_m(model);
+  const Vec3 lo = model.workspace_min_m - Vec3::Constant(st.workspace_margin_m);
+  const Vec3 hi = model.workspace_max_m + Vec3::Constant(st.workspace_margin_m);
+
+  auto fail = [&](double t, TrajectoryViolation reason, double value, double limit, const std::string& path,
+                  double along_s, const std::string& what) {
+    verdict.ok = false;
+    verdict.first_bad_time_s = t;
+    verdict.reason = reason;
+    verdict.value = value;
+    verdict.limit = limit;
+    verdict.message = format("t = %.3f s: %s, %.3f s into it: ", t, path.c_str(), along_s) + what;
+    return false;
+  };
+  // One instant of a path; false (verdict filled in) on a violation.
+  auto check = [&](double t, const TrajectorySample& s, const std::string& path, double along_s) -> bool {
+    const Vec3& p = s.p_WD_m;
+    if (!sample_finite(s)) return fail(t, TrajectoryViolation::kNonFinite, 0.0, 0.0, path, along_s, "not finite");
+    if (!(p.z() < h_m)) {
+      return fail(t, TrajectoryViolation::kAbovePulleys, p.z(), h_m, path, along_s,
+                  format("z = %.6g m is not below the pulleys (height %.6g m)", p.z(), h_m));
+    }
+    if (const int edge = hull_edge_outside(model, orientation, p); edge >= 0) {
+      verdict.cable = edge;
+      return fail(t, TrajectoryViolation::kOutsidePulleyHull, 0.0, 0.0, path, along_s,
+                  format("(x, y) = (%.6g, %.6g) m is outside the pulleys' x-y quadrilateral (edge A%d-A%d)", p.x(),
+                         p.y(), edge + 1, (edge + 1) % kNumCables + 1));
+    }
+    for (int i = 0; i < 3; ++i) {
+      if (p[i] < lo[i] || p[i] > hi[i]) {
+        verdict.axis = i;
+        return fail(t, TrajectoryViolation::kOutsideWorkspace, p[i], p[i] < lo[i] ? lo[i] : hi[i], path, along_s,
+                    "position " + vec_text(p) +
+                        format(" m is outside the workspace grown by its margin (%c in [%g, %g] m)",
+                               kAxisNames[static_cast<std::size_t>(i)], lo[i], hi[i]));
+      }
+    }
+    const Vec3 force_N = model.mass_kg * (s.a_WD_mps2 + Vec3(0.0, 0.0, model.gravity_mps2));
+    const Mat34 W = structure_matrix(cable_jacobian(model, p));
+    const TensionResult tr = distribute_tensions(W, force_N, tension);
+    if (!tr.feasible) {
+      const TensionNeed need = worst_cable(W, force_N, st.tension_floor_N, model.tension_max_N);
+      verdict.cable = need.cable;
+      const double limit = need.above_max ? model.tension_max_N : st.tension_floor_N;
+      return fail(
+          t, TrajectoryViolation::kTensionInfeasible, need.need_N, limit, path, along_s,
+          format("cable %d would need %.6g N %s %s %g N", need.cable + 1, need.need_N, need.above_max ? ">" : "<",
+                 need.above_max ? "tension max" : "the stop's tension floor", limit) +
+              " for m (a + g) = " + vec_text(force_N) + " N at " + vec_text(p) + " m");
+    }
+    ++verdict.samples;
+    return true;
+  };
+  const int n = st.samples_per_path;
+  auto check_stop_and_landing = [&](double t, const TrajectorySample& from, double decel, const char* kind) -> bool {
+    StopProfile stop;
+    stop.plan(from, decel, st.stop_min_s);
+    const std::string stop_name = format("a %s stop from here (%g m/s^2)", kind, decel);
+    for (int k = 0; k < n; ++k) {
+      const double u = stop.duration_s() * k / (n - 1);
+      if (!check(t, stop.sample(u), stop_name, u)) return false;
+    }
+    MoveProfile landing;
+    landing.plan(stop.rest_point_m(), st.landing_m, st.landing_speed_mps, st.landing_min_s);
+    const std::string land_name = format("the landing after a %s stop from here, from ", kind) +
+                                  vec_text(stop.rest_point_m()) + " m to " + vec_text(st.landing_m) + " m";
+    for (int k = 0; k < n; ++k) {
+      const double u = landing.duration_s() * k / (n - 1);
+      if (!check(t, landing.sample(u), land_name, u)) return false;
+    }
+    return true;
+  };
+  for (long long k = 0;; ++k) {
+    double t = static_cast<double>(k) * step_s;
+    const bool last = !(t < duration_s);
+    if (last) t = duration_s;
+    const TrajectorySample from = trajectory.sample(t);
+    if (!check_stop_and_landing(t, from, st.stop_decel_mps2, "normal")) return verdict;
+    if (!check_stop_and_landing(t, from, st.fault_stop_decel_mps2, "fault")) return verdict;
+    if (last) break;
+  }
+  return verdict;
+}
+
 }  // namespace cdpr

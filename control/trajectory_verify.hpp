@@ -81,4 +81,41 @@ struct TrajectoryVerdict {
 [[nodiscard]] TrajectoryVerdict verify_trajectory(const RigModel& model, const Trajectory& trajectory,
                                                   double duration_s, double step_s);
 
+// The paths the firmware would fly if it had to stop at any instant of the
+// trajectory (firmware/firmware.cpp): a StopProfile from the reference's
+// state with the normal end's deceleration (HOLDING) and with the fault
+// deceleration (FAULT_HOLD), then, from each stop's rest point, the
+// MoveProfile of LANDING to the landing pose. Given by the caller (control/
+// does not read configs; winchctl takes them from FirmwareSettings and the
+// rig file's `safety:` section).
+struct StopPathSettings {
+  double stop_decel_mps2 = 5.0;
+  double fault_stop_decel_mps2 = 15.0;
+  double stop_min_s = 0.2;
+  Vec3 landing_m = Vec3::Zero();
+  double landing_speed_mps = 1.0;
+  double landing_min_s = 0.5;
+  // The workspace box may be left by at most this much on a stop (the
+  // workspace fault's margin): a stop cannot be shortened after the fact.
+  double workspace_margin_m = 0.1;
+  // A stop may let a cable's tension fall to this floor instead of the
+  // model's tension_min_N (the law's tautness margin for tracking): cables
+  // only pull, and a stop is brief. Must be > 0 and <= tension_min_N.
+  double tension_floor_N = 0.01;
+  int samples_per_path = 16;  // instants checked along each stop and each landing (>= 2)
+};
+
+// For the trajectory's instants t = 0, step_s, ... (and duration_s), each of
+// those paths, sampled at samples_per_path instants, must stay strictly below
+// the pulleys and inside their quadrilateral, inside the workspace box grown
+// by workspace_margin_m, and have a feasible tension distribution for
+// m (a + g) as verify_trajectory(), with tension_floor_N for the lower bound. Speed and acceleration limits are not
+// applied (a stop only slows down; its deceleration is the setting's).
+// The verdict's time is the trajectory instant the stop starts from; the
+// message says which path failed and where along it. Start-up only (formats
+// a message on failure). Stop paths move continuously with their start, so
+// a step of 10 ms is plenty; duration_s / step_s at most 1e7.
+[[nodiscard]] TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSettings& settings,
+                                                  const Trajectory& trajectory, double duration_s, double step_s);
+
 }  // namespace cdpr

@@ -12,6 +12,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <tuple>
 
 #include "control/kinematics.hpp"
 #include "control/rig_model.hpp"
@@ -359,6 +360,110 @@ TEST(VerifyTrajectory, RefusesUnusableDurationOrStepWithoutSampling) {
 TEST(VerifyTrajectory, EveryViolationHasAName) {
   for (int i = 0; i <= static_cast<int>(V::kTensionInfeasible); ++i) {
     EXPECT_NE(trajectory_violation_name(static_cast<V>(i)), "unknown") << i;
+  }
+}
+
+}  // namespace
+}  // namespace cdpr
+
+namespace cdpr {
+namespace {
+
+// The stop and landing paths the firmware would fly from each instant.
+StopPathSettings paper_stop_settings() {
+  StopPathSettings st;
+  st.landing_m = Vec3(0.0, 0.0, 0.0);  // below home on the workspace floor (the paper rig's landing pose)
+  return st;
+}
+
+TEST(VerifyStopPaths, EveryStopAndLandingFromAPickAndPlaceMoveIsFlyable) {
+  const RigModel m = paper_rig();
+  const QuinticTrajectory move(0.0, 3.0, at_rest(m.p_WHome), at_rest(Vec3(2.0, 1.0, 0.5)));
+  const TrajectoryVerdict v = verify_stop_paths(m, paper_stop_settings(), move, 3.0, 0.01);
+  EXPECT_TRUE(v.ok) << v.message;
+  EXPECT_EQ(v.samples, 301 * 2 * 2 * 16);  // instants x (normal, fault) x (stop, landing) x samples
+}
+
+// A finding, kept as a test: at its corner (x, y) -> (3, 2) the paper's
+// sinusoid accelerates back toward the centre about as hard as four cables
+// can pull there; a stop planned from t = 1.05 s (continuous in acceleration,
+// so it starts with that pull and then changes it) would need cable 2 to
+// push. The trajectory itself is feasible (verify_trajectory passes it).
+TEST(VerifyStopPaths, StopsFromThePaperSinusoidWouldNeedACableToPush) {
+  const RigModel m = paper_rig();
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  ASSERT_TRUE(verify_trajectory(m, paper, 20.0, 1e-3).ok);
+  // With the default fault deceleration (15 m/s^2) the very first fault
+  // stop already needs a pushing cable: sideways, four cables from z = 1 m to
+  // pulleys 4 m higher decelerate the grab by about 13 m/s^2 at most.
+  const TrajectoryVerdict v15 = verify_stop_paths(m, paper_stop_settings(), paper, 20.0, 0.01);
+  ASSERT_FALSE(v15.ok);
+  EXPECT_EQ(v15.first_bad_time_s, 0.0);
+  EXPECT_NE(v15.message.find("fault stop"), std::string::npos) << v15.message;
+  StopPathSettings st = paper_stop_settings();
+  st.fault_stop_decel_mps2 = 10.0;
+  const TrajectoryVerdict v = verify_stop_paths(m, st, paper, 20.0, 0.01);
+  ASSERT_FALSE(v.ok);
+  EXPECT_EQ(v.reason, V::kTensionInfeasible);
+  EXPECT_NEAR(v.first_bad_time_s, 1.05, 0.03);
+  EXPECT_LT(v.value, 0.01);
+  EXPECT_NE(v.message.find("normal stop"), std::string::npos) << v.message;
+}
+
+TEST(VerifyStopPaths, AFastRunAtTheWorkspaceWallIsRefusedBecauseItsStopWouldLeaveTheBox) {
+  const RigModel m = paper_rig();
+  // Home to x = 3.5 m in 1.6 s: peak 4.1 m/s at x = 1.75 m. Every point is
+  // inside the box (x <= 4 m), but a 5 m/s^2 stop from t = 0.73 s (x ~ 0.9 m,
+  // 4 m/s) travels 0.75 v^2 / a = 2.4 m... and ends beyond x = 4.1 m.
+  const QuinticTrajectory run(0.0, 1.6, at_rest(m.p_WHome), at_rest(Vec3(3.5, 0.0, 1.0)));
+  ASSERT_TRUE(verify_trajectory(m, run, 1.6, 1e-3).ok);
+  StopPathSettings st = paper_stop_settings();
+  st.fault_stop_decel_mps2 = 10.0;  // within what the cables can do sideways here (~13 m/s^2)
+  const TrajectoryVerdict v = verify_stop_paths(m, st, run, 1.6, 0.01);
+  ASSERT_FALSE(v.ok);
+  EXPECT_EQ(v.reason, V::kOutsideWorkspace) << v.message;
+  EXPECT_EQ(v.axis, 0);
+  EXPECT_DOUBLE_EQ(v.limit, 4.1);  // the box grown by the 0.1 m margin
+  EXPECT_NEAR(v.first_bad_time_s, 0.73, 0.02);
+  EXPECT_NE(v.message.find("normal stop"), std::string::npos) << v.message;
+}
+
+TEST(VerifyStopPaths, AFaultStopTooHardForTheTensionBoxIsRefusedNamingTheCable) {
+  RigModel m = paper_rig();
+  m.tension_max_N = 10.0;  // holding the 1 kg grab at home takes ~2.8 N per cable
+  // Down from 2.5 m to 1 m in 1.5 s: 1.9 m/s at the middle. Flying it needs
+  // at most ~3.5 N; a 15 m/s^2 stop on the way down pulls m (g + 15) up.
+  const QuinticTrajectory down(0.0, 1.5, at_rest(Vec3(0.0, 0.0, 2.5)), at_rest(Vec3(0.0, 0.0, 1.0)));
+  ASSERT_TRUE(verify_trajectory(m, down, 1.5, 1e-3).ok);
+  const TrajectoryVerdict v = verify_stop_paths(m, paper_stop_settings(), down, 1.5, 0.01);
+  ASSERT_FALSE(v.ok);
+  EXPECT_EQ(v.reason, V::kTensionInfeasible);
+  EXPECT_GE(v.cable, 0);
+  EXPECT_GT(v.value, 10.0);
+  EXPECT_NE(v.message.find("fault stop"), std::string::npos) << v.message;
+}
+
+TEST(VerifyStopPaths, ALandingPoseOutsideThePulleysIsRefusedOnTheLandingPath) {
+  const RigModel m = paper_rig();
+  StopPathSettings st = paper_stop_settings();
+  st.landing_m = Vec3(6.0, 0.0, 0.0);  // beyond the pulleys at x = 5
+  const TrajectoryVerdict v = verify_stop_paths(m, st, SinusoidTrajectory::paper(), 1.0, 0.01);
+  ASSERT_FALSE(v.ok);
+  EXPECT_EQ(v.first_bad_time_s, 0.0);
+  EXPECT_NE(v.message.find("the landing after a normal stop"), std::string::npos) << v.message;
+}
+
+TEST(VerifyStopPaths, RefusesUnusableArgumentsWithoutSampling) {
+  const RigModel m = paper_rig();
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  StopPathSettings bad = paper_stop_settings();
+  bad.fault_stop_decel_mps2 = 0.0;
+  for (const auto& [st, dur, step] : {std::tuple{paper_stop_settings(), 1.0, 0.0}, std::tuple{bad, 1.0, 0.01},
+                                      std::tuple{paper_stop_settings(), std::nan(""), 0.01}}) {
+    const TrajectoryVerdict v = verify_stop_paths(m, st, paper, dur, step);
+    EXPECT_FALSE(v.ok);
+    EXPECT_EQ(v.reason, V::kInvalidArguments);
+    EXPECT_EQ(v.samples, 0);
   }
 }
 
