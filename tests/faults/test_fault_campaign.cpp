@@ -15,18 +15,12 @@
 
 #include "firmware/sim_run.hpp"
 #include "loader/config.hpp"
+#include "rig_configs.hpp"
 
 namespace cdpr {
 namespace {
 
-const std::filesystem::path kSource = CDPR_SOURCE_DIR;
-
-RigConfig rig(bool brakes) {
-  RigConfig cfg = load_rig_config(kSource / "config/paper.yaml");
-  load_gains_file(kSource / "config/gains/tuned.yaml", cfg.gains);
-  for (WinchParams& w : cfg.model.winch) w.brake = brakes;
-  return cfg;
-}
+RigConfig rig(bool brakes) { return testing::rig_with_tuned_gains("paper", brakes); }
 
 std::vector<SimLogRow> g_rows;
 bool keep(void*, const SimLogRow& r) {

@@ -9,17 +9,12 @@
 
 #include "firmware/sim_run.hpp"
 #include "loader/config.hpp"
+#include "rig_configs.hpp"
 
 namespace cdpr {
 namespace {
 
-const std::filesystem::path kSource = CDPR_SOURCE_DIR;
-
-RigConfig paper_config() {
-  RigConfig cfg = load_rig_config(kSource / "config/paper.yaml");
-  load_gains_file(kSource / "config/gains/tuned.yaml", cfg.gains);
-  return cfg;
-}
+RigConfig paper_config() { return testing::rig_with_tuned_gains("paper"); }
 
 FirmwareSimResult run(const RigConfig& cfg, const std::string& scenario, const RigFaults& faults = {},
                       double duration_s = 8.0, PlantKind plant = PlantKind::kIdeal,

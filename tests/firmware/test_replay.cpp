@@ -19,17 +19,12 @@
 #include "hal/candump.hpp"
 #include "hal/odrive_can.hpp"
 #include "loader/config.hpp"
+#include "rig_configs.hpp"
 
 namespace cdpr {
 namespace {
 
-const std::filesystem::path kSource = CDPR_SOURCE_DIR;
-
-RigConfig paper_config() {
-  RigConfig cfg = load_rig_config(kSource / "config/paper.yaml");
-  load_gains_file(kSource / "config/gains/tuned.yaml", cfg.gains);
-  return cfg;
-}
+RigConfig paper_config() { return testing::rig_with_tuned_gains("paper"); }
 
 std::filesystem::path temp_path(const std::string& name) {
   return std::filesystem::temp_directory_path() / ("cdpr_replay_" + name);

@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "loader/config.hpp"
+#include "rig_configs.hpp"
 #include "sim/runner.hpp"
 #include "sim/scenario.hpp"
 
@@ -16,11 +17,7 @@ namespace {
 
 const std::filesystem::path kSource = CDPR_SOURCE_DIR;
 
-RigConfig paper_config_with_tuned_gains() {
-  RigConfig cfg = load_rig_config(kSource / "config/paper.yaml");
-  load_gains_file(kSource / "config/gains/tuned.yaml", cfg.gains);
-  return cfg;
-}
+RigConfig paper_config_with_tuned_gains() { return testing::rig_with_tuned_gains("paper"); }
 
 Metrics run(const RigConfig& cfg, const std::string& scenario, ControllerKind law, PlantKind plant,
             double rate_hz = 1000.0) {
@@ -173,8 +170,7 @@ namespace {
 TEST(RealisticRig, DoNftsmcFollowsTheWaypointLoopOnTheWinchPlantWithSensorEffects) {
   // 2 kg grab, 3 mm Dyneema, real motor torque limit, quantised encoders,
   // PLL velocity, one-period delays each way (config/realistic.yaml).
-  RigConfig cfg = load_rig_config(kSource / "config/realistic.yaml");
-  load_gains_file(kSource / "config/gains/tuned.yaml", cfg.gains);
+  RigConfig cfg = testing::rig_with_tuned_gains("realistic");
   const Scenario sc = make_scenario("csv", cfg.model, kSource / "config/trajectories/realistic_loop.csv");
   RunOptions opt;
   opt.plant = PlantKind::kWinch;

@@ -26,11 +26,10 @@
 #include "control/trajectory_verify.hpp"
 #include "firmware/sim_run.hpp"
 #include "loader/config.hpp"
+#include "rig_configs.hpp"
 
 namespace cdpr {
 namespace {
-
-const std::filesystem::path kSource = CDPR_SOURCE_DIR;
 
 constexpr double kHour_s = 3600.0;
 constexpr double kCycle_s = 25.0;             // one pick-and-place cycle
@@ -136,9 +135,8 @@ bool soak_sink(void*, const SimLogRow& r) {
 }
 
 TEST(Soak, AnHourOfPickAndPlaceWithPayloadsDisturbancesAndCreepRunsFaultFreeAndTheSlipIsCaughtByTheFkResidual) {
-  RigConfig cfg = load_rig_config(kSource / "config/paper.yaml");
-  load_gains_file(kSource / "config/gains/tuned.yaml", cfg.gains);
-  for (WinchParams& w : cfg.model.winch) w.brake = true;  // a rig that runs for hours has brakes
+  const RigConfig cfg =
+      testing::rig_with_tuned_gains("paper", /*brakes=*/true);  // a rig that runs for hours has brakes
 
   const double duration_s = kHour_s + 60.0;
   SoakTrajectory traj = make_soak_trajectory(cfg.model.p_WHome, duration_s, 20261213);
