@@ -2,8 +2,6 @@
 // winchctl --can): wake-up latency, period, receive-to-send latency.
 #pragma once
 
-#include <vector>
-
 #include "control/histogram.hpp"
 
 namespace cdpr {
@@ -27,8 +25,5 @@ inline constexpr double kLatencyUnit_us = 0.01;
 // p50/p99 (nearest rank, within the histogram's 0.8 %) and the exact max.
 // Zeros for an empty one.
 [[nodiscard]] LatencyStats latency_stats(const LogHistogram& h) noexcept;
-
-// The same from a stored sample (sorts it): exact.
-[[nodiscard]] LatencyStats latency_stats(std::vector<double>& v);
 
 }  // namespace cdpr

@@ -101,6 +101,7 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
       overran = true;
     if (opt.stop_request_s >= 0.0 && fw_now_ns - t0_ns >= static_cast<std::int64_t>(opt.stop_request_s * 1e9))
       fw.request_stop();
+    if (opt.stop_flag != nullptr && opt.stop_flag->load(std::memory_order_relaxed)) fw.request_stop();
     fw.step(fw_now_ns, overran);
     const FirmwareTelemetry& tm = fw.telemetry();
     if (tm.rx_to_tx_us >= 0.0) rx_to_tx_us.record(tm.rx_to_tx_us);
@@ -150,6 +151,10 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
         res.metrics.diverged = true;
         break;
       }
+    }
+    if (opt.abort_flag != nullptr && opt.abort_flag->load(std::memory_order_relaxed) && !fw.finished()) {
+      res.aborted = true;
+      break;
     }
   }
 

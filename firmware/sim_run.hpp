@@ -5,6 +5,7 @@
 // and the clock differ.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -46,6 +47,11 @@ struct FirmwareSimOptions {
   double max_run_s = 600.0;      // safety cap on the whole run (boot included)
   double after_end_s = 0.0;      // keep stepping rig and firmware this long after STOPPED / FAULT (fault campaign)
   double stop_request_s = -1.0;  // >= 0: request a stop (as SIGINT does) at this time since power-up
+  // winchctl's signal flags (read once per period; nullptr: none). stop_flag
+  // set: request_stop(), the normal stop path. abort_flag set: the run ends
+  // after the current period, its row logged (FirmwareSimResult::aborted).
+  const std::atomic<bool>* stop_flag = nullptr;
+  const std::atomic<bool>* abort_flag = nullptr;
   // The simulated hardware's own config, where it differs from what the
   // firmware is told (wrong direction signs, drum radius...). nullptr: the same.
   const RigConfig* rig_config = nullptr;
@@ -76,6 +82,7 @@ struct FirmwareSimResult {
   Metrics metrics;                     // over TRACKING, t = trajectory time (as winchsim run)
   std::vector<LogRow> log;             // TRACKING and HOLDING periods (keep_log)
   std::uint64_t log_rows_dropped = 0;  // log_sink returned false
+  bool aborted = false;                // ended by abort_flag before STOPPED / FAULT
   FirmwareState final_state = FirmwareState::kBoot;
   FirmwareFault fault = FirmwareFault::kNone;
   int fault_drive = -1;

@@ -7,6 +7,10 @@
 //   ... in the loop:  log.push(row);           // false: ring full, row dropped (counted)
 //   ... at the end:   const TelemetryLogStats s = log.close();   // metrics JSON: s.rows_dropped
 //
+// Headroom: s.ring_max_fill is the largest backlog the writer found (between
+// half the true high-water mark and all of it, firmware/telemetry_ring.hpp);
+// s.ring_rows - s.ring_max_fill is how far the writer was from a drop.
+//
 // Dropped rows: a push on a full ring (the writer fell behind by a whole ring,
 // e.g. a stalled disk) is refused and counted, never overwrites an unread row.
 // Rows must carry their own period index (a `k` column) so that every dropped
@@ -49,9 +53,11 @@
 namespace cdpr {
 
 struct TelemetryLogStats {
-  std::uint64_t rows_written = 0;  // rows formatted into the file, in push order
-  std::uint64_t rows_dropped = 0;  // rows refused by push() (ring full, or after close())
-  bool write_failed = false;       // a write, flush or close failed (disk full, I/O error) or the formatter threw
+  std::uint64_t rows_written = 0;   // rows formatted into the file, in push order
+  std::uint64_t rows_dropped = 0;   // rows refused by push() (ring full, or after close())
+  bool write_failed = false;        // a write, flush or close failed (disk full, I/O error) or the formatter threw
+  std::uint64_t ring_rows = 0;      // the ring's capacity
+  std::uint64_t ring_max_fill = 0;  // headroom: the largest backlog the writer found (SpscRing::max_fill)
 };
 
 template <typename Row>
@@ -130,6 +136,8 @@ class TelemetryLog {
     s.rows_written = rows_written_.load(std::memory_order_acquire);
     s.rows_dropped = ring_.dropped() + rejected_after_close_.load(std::memory_order_relaxed);
     s.write_failed = write_failed_.load(std::memory_order_relaxed);
+    s.ring_rows = ring_.capacity();
+    s.ring_max_fill = ring_.max_fill();
     return s;
   }
 

@@ -14,6 +14,13 @@
 // release store and reads the other's with an acquire load, and keeps a cached
 // copy of the other's index on its own cache line so that the shared lines are
 // only read when the cached copy says full (producer) or empty (consumer).
+//
+// Headroom: max_fill() is the largest backlog the consumer found, read
+// where it already reads the producer's index (when its cached copy says
+// empty: the rows pushed and not yet popped at that instant). It costs the
+// producer nothing. It is at most the true high-water mark and at least half
+// of it: between two such reads the fill never exceeds the sum of the two
+// backlogs found.
 #pragma once
 
 #include <atomic>
@@ -63,6 +70,10 @@ class SpscRing {
     if (tail == head_cache_) {
       head_cache_ = head_.load(std::memory_order_acquire);
       if (tail == head_cache_) return false;
+      if (head_cache_ - tail > max_fill_seen_) {
+        max_fill_seen_ = head_cache_ - tail;
+        max_fill_.store(max_fill_seen_, std::memory_order_relaxed);
+      }
     }
     out = slots_[tail & mask_];
     tail_.store(tail + 1, std::memory_order_release);
@@ -75,6 +86,8 @@ class SpscRing {
   [[nodiscard]] std::uint64_t pushed() const noexcept { return head_.load(std::memory_order_acquire); }
   // Any thread. Rows taken by try_pop() since construction.
   [[nodiscard]] std::uint64_t popped() const noexcept { return tail_.load(std::memory_order_acquire); }
+  // Any thread. The largest backlog (rows) the consumer found (see the top).
+  [[nodiscard]] std::uint64_t max_fill() const noexcept { return max_fill_.load(std::memory_order_relaxed); }
   // Rows the ring holds when full (a power of two).
   [[nodiscard]] std::size_t capacity() const noexcept { return static_cast<std::size_t>(mask_ + 1); }
 
@@ -101,6 +114,8 @@ class SpscRing {
   // Consumer's line.
   alignas(kCacheLine) std::atomic<std::uint64_t> tail_{0};
   std::uint64_t head_cache_ = 0;
+  std::uint64_t max_fill_seen_ = 0;
+  std::atomic<std::uint64_t> max_fill_{0};  // max_fill_seen_, for other threads
   // Read-only after construction.
   alignas(kCacheLine) const std::uint64_t mask_;
   const std::unique_ptr<Row[]> slots_;

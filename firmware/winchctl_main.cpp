@@ -14,6 +14,8 @@
 #include <string>
 #include <thread>
 
+#include <signal.h>  // sigaction
+
 #include "control/trajectory_verify.hpp"
 #include "firmware/bus_budget.hpp"
 #include "firmware/bus_recorder.hpp"
@@ -36,16 +38,97 @@ namespace {
 // Before any motion: the whole path against the workspace, the pulleys'
 // hull, the speed and acceleration limits and tension feasibility, at the
 // control period. Prints the first offending time and reason; false: refuse.
-bool trajectory_accepted(const RigModel& model, const Trajectory& trajectory, double duration_s, double rate_hz,
+bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, double duration_s, double rate_hz,
                          const std::string& what) {
-  const TrajectoryVerdict v = verify_trajectory(model, trajectory, duration_s, 1.0 / rate_hz);
-  if (v.ok) return true;
-  std::fprintf(stderr, "winchctl: %s: trajectory refused before any motion: %s\n", what.c_str(), v.message.c_str());
-  return false;
+  const TrajectoryVerdict v = verify_trajectory(cfg.model, trajectory, duration_s, 1.0 / rate_hz);
+  if (!v.ok) {
+    std::fprintf(stderr, "winchctl: %s: trajectory refused before any motion: %s\n", what.c_str(), v.message.c_str());
+    return false;
+  }
+  // The stops and landings the firmware would fly from each instant
+  // (docs/safety.md, "The stops it would fly"): reported, not refused.
+  const FirmwareSettings fw_defaults;
+  StopPathSettings st;
+  st.stop_decel_mps2 = fw_defaults.stop_decel_mps2;
+  st.fault_stop_decel_mps2 = cfg.safety.fault_stop_decel_mps2;
+  st.stop_min_s = fw_defaults.stop_min_s;
+  st.landing_m = landing_pose_m(cfg);
+  st.landing_speed_mps = cfg.safety.landing_speed_mps;
+  st.workspace_margin_m = cfg.safety.workspace_margin_m;
+  st.tension_floor_N = std::min(st.tension_floor_N, cfg.model.tension_min_N);
+  const TrajectoryVerdict sv = verify_stop_paths(cfg.model, st, trajectory, duration_s, 0.01);
+  if (!sv.ok)
+    std::fprintf(stderr, "winchctl: warning: %s: not every stop from this path can be flown: %s\n", what.c_str(),
+                 sv.message.c_str());
+  return true;
 }
 
+// SIGINT, SIGTERM, SIGHUP (docs/firmware.md, "Signals and exit paths"). The
+// first asks for the firmware's normal stop (request_stop(): TRACKING ->
+// HOLDING -> LANDING -> STOPPED); a second sets g_abort, which ends a --sim
+// run after its current period (no load to drop there) and is only reported
+// on a rig. The handler touches lock-free atomics only (async-signal-safe).
 std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) { g_stop = true; }
+std::atomic<bool> g_abort{false};
+std::atomic<int> g_signals{0};       // signals received
+std::atomic<int> g_first_signal{0};  // its number, 0: none
+static_assert(std::atomic<bool>::is_always_lock_free && std::atomic<int>::is_always_lock_free);
+
+extern "C" void on_signal(int sig) {
+  int none = 0;
+  (void)g_first_signal.compare_exchange_strong(none, sig);
+  if (g_signals.fetch_add(1) > 0) g_abort.store(true);
+  g_stop.store(true);
+}
+
+// From the start of main, for every mode. SIGHUP (the terminal or the ssh
+// session went away) stops like SIGINT unless it was ignored at start (nohup).
+// SIGPIPE is ignored: a closed stdout (`winchctl | tee` after Ctrl-C) makes
+// writes fail instead of killing the process in the middle of its stop.
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  (void)sigaction(SIGINT, &sa, nullptr);
+  (void)sigaction(SIGTERM, &sa, nullptr);
+  struct sigaction hup {};
+  if (sigaction(SIGHUP, nullptr, &hup) == 0 && hup.sa_handler != SIG_IGN) (void)sigaction(SIGHUP, &sa, nullptr);
+  struct sigaction ign {};
+  ign.sa_handler = SIG_IGN;
+  sigemptyset(&ign.sa_mask);
+  (void)sigaction(SIGPIPE, &ign, nullptr);
+}
+
+const char* signal_name(int sig) {
+  switch (sig) {
+    case SIGINT: return "SIGINT";
+    case SIGTERM: return "SIGTERM";
+    case SIGHUP: return "SIGHUP";
+    default: return "none";
+  }
+}
+
+// The exit status of a run that a signal cut short: as a shell reports a
+// process killed by that signal (130 for SIGINT, 143 for SIGTERM).
+int interrupted_exit_code() { return 128 + g_first_signal.load(); }
+
+// Metrics: which signal stopped the run, how many arrived, and whether the
+// run ended before its stop path did.
+void add_signal_json(nlohmann::json& j, bool interrupted) {
+  const int sig = g_first_signal.load();
+  j["stop_signal"] = sig == 0 ? nlohmann::json(nullptr) : nlohmann::json(signal_name(sig));
+  j["signals"] = g_signals.load();
+  j["interrupted"] = interrupted;
+}
+
+// Written rows are not the whole story: say so on stderr as well.
+void warn_incomplete(const char* what, const std::string& path, const TelemetryLogStats& s) {
+  if (s.rows_dropped > 0)
+    std::fprintf(stderr, "winchctl: warning: %s %s: %llu dropped (the writer fell behind; gaps in the file)\n", what,
+                 path.c_str(), static_cast<unsigned long long>(s.rows_dropped));
+  if (s.write_failed) std::fprintf(stderr, "winchctl: warning: %s %s: a write failed\n", what, path.c_str());
+}
 
 std::vector<std::string> split_commas(const std::string& s) {
   std::vector<std::string> out;
@@ -77,7 +160,9 @@ nlohmann::json log_json(const std::string& path, const TelemetryLogStats& s) {
   return {{"path", path},
           {"rows_written", s.rows_written},
           {"rows_dropped", s.rows_dropped},
-          {"write_failed", s.write_failed}};
+          {"write_failed", s.write_failed},
+          {"ring_rows", s.ring_rows},
+          {"ring_max_fill_rows", s.ring_max_fill}};
 }
 
 struct Outputs {
@@ -108,7 +193,9 @@ nlohmann::json candump_json(const std::string& path, const TelemetryLogStats& s)
   return {{"path", path},
           {"frames_written", s.rows_written},
           {"frames_dropped", s.rows_dropped},
-          {"write_failed", s.write_failed}};
+          {"write_failed", s.write_failed},
+          {"ring_frames", s.ring_rows},
+          {"ring_max_fill_frames", s.ring_max_fill}};
 }
 
 // --candump in --sim: the firmware's end of each bus, recorded under the
@@ -198,6 +285,7 @@ int main(int argc, char** argv) {
                  "config's buses; --rate: fixed evaluation rate)")
       ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
+  install_signal_handlers();
 
   try {
     RigConfig cfg = load_rig_config(config_path);
@@ -252,7 +340,7 @@ int main(int argc, char** argv) {
         return 2;
       }
       if (duration_s < 0) duration_s = sc.trajectory->end_time_s();
-      if (!trajectory_accepted(cfg.model, *sc.trajectory, duration_s, rate, from_csv ? trajectory_csv : scenario_name))
+      if (!trajectory_accepted(cfg, *sc.trajectory, duration_s, rate, from_csv ? trajectory_csv : scenario_name))
         return 2;
       FirmwareSettings fs;
       if (!parse_controller_name(controller_str, fs.controller)) return 2;
@@ -266,7 +354,7 @@ int main(int argc, char** argv) {
     }
     const Scenario sc = make_scenario(scenario_name, cfg.model, trajectory_csv);
     if (duration_s < 0) duration_s = sc.trajectory->end_time_s();
-    if (!trajectory_accepted(cfg.model, *sc.trajectory, duration_s, rate, from_csv ? trajectory_csv : scenario_name))
+    if (!trajectory_accepted(cfg, *sc.trajectory, duration_s, rate, from_csv ? trajectory_csv : scenario_name))
       return 2;
     FirmwareSimOptions opt;
     if (!parse_plant_name(plant_str, opt.plant) || !parse_controller_name(controller_str, opt.firmware.controller))
@@ -276,6 +364,8 @@ int main(int argc, char** argv) {
     opt.realtime = realtime;
     opt.settle_s = sc.settle_s;
     opt.keep_log = false;
+    opt.stop_flag = &g_stop;
+    opt.abort_flag = &g_abort;
     const std::string main_log = out.main_log();
     std::unique_ptr<TelemetryLog<SimLogRow>> tlog;
     if (!main_log.empty()) {
@@ -304,6 +394,10 @@ int main(int argc, char** argv) {
     std::printf("  final state %s (fault %s, drive %d), tracking after %.3f s\n",
                 std::string(firmware_state_name(r.final_state)).c_str(),
                 std::string(firmware_fault_name(r.fault)).c_str(), r.fault_drive, r.boot_to_tracking_s);
+    if (g_signals.load() > 0)
+      std::printf("  %s: %s\n", signal_name(g_first_signal.load()),
+                  r.aborted ? "stop requested, then a second signal ended the run before the stop path did"
+                            : "stopped by the normal stop path");
     std::printf("  rms position error [mm] x %.4f y %.4f z %.4f   max [mm] x %.4f y %.4f z %.4f\n",
                 1e3 * m.rms_position_error_m.x(), 1e3 * m.rms_position_error_m.y(), 1e3 * m.rms_position_error_m.z(),
                 1e3 * m.max_position_error_m.x(), 1e3 * m.max_position_error_m.y(), 1e3 * m.max_position_error_m.z());
@@ -319,24 +413,30 @@ int main(int argc, char** argv) {
     std::printf("  receive-to-send us: p50 %.1f p99 %.1f max %.1f\n", r.timing.rx_to_tx_us.p50,
                 r.timing.rx_to_tx_us.p99, r.timing.rx_to_tx_us.max);
     nlohmann::json j = sim_json(r, realtime);
+    add_signal_json(j, r.aborted);
     if (tlog) {
+      warn_incomplete("log", main_log, log_stats);
       j["log"] = log_json(main_log, log_stats);
       std::printf("  log: %s (%llu rows, %llu dropped)\n", main_log.c_str(),
                   static_cast<unsigned long long>(log_stats.rows_written),
                   static_cast<unsigned long long>(log_stats.rows_dropped));
     }
     if (recorder) {
+      warn_incomplete("candump", candump_path, candump_stats);
       j["candump"] = candump_json(candump_path, candump_stats);
       std::printf("  candump: %s (%llu frames, %llu dropped)\n", candump_path.c_str(),
                   static_cast<unsigned long long>(candump_stats.rows_written),
                   static_cast<unsigned long long>(candump_stats.rows_dropped));
     }
     if (!out.metrics_path.empty()) write_text_file(out.metrics_path, j.dump(2) + "\n");
+    const int status = r.aborted ? interrupted_exit_code() : r.final_state == FirmwareState::kStopped ? 0 : 1;
     if (!out.plots_dir.empty()) {
       const std::string metrics_file = (fs::path(out.plots_dir) / "metrics.json").string();
       write_text_file(metrics_file, j.dump(2) + "\n");
+      if (r.aborted) return status;  // a second signal: no plots
       std::string compare_args;
-      if (opt.firmware.controller != ControllerKind::kFtsmc) {
+      // After a signal the comparison would be a run of another length: none.
+      if (opt.firmware.controller != ControllerKind::kFtsmc && !g_stop.load()) {
         // The paper's Fig. 4 compares against FTSMC: the same run with it.
         const std::string ftsmc_log = (fs::path(out.plots_dir) / "ftsmc_log.csv").string();
         FirmwareSimOptions o2 = opt;
@@ -346,13 +446,15 @@ int main(int argc, char** argv) {
         o2.log_sink = &push_row_waiting<SimLogRow>;
         o2.log_context = &flog;
         o2.realtime = false;
-        (void)run_firmware_sim(cfg, sc, o2);
+        o2.stop_flag = nullptr;
+        o2.abort_flag = &g_stop;  // a signal now: the comparison (no rig, virtual clock) is abandoned
+        const bool compared = !run_firmware_sim(cfg, sc, o2).aborted;
         (void)flog.close();
-        compare_args = " --compare " + shell_quote(ftsmc_log) + " --compare-label ftsmc";
+        if (compared) compare_args = " --compare " + shell_quote(ftsmc_log) + " --compare-label ftsmc";
       }
       if (!run_plot_script(main_log, out.plots_dir, metrics_file, m.controller, compare_args)) return 1;
     }
-    return r.final_state == FirmwareState::kStopped ? 0 : 1;
+    return status;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "winchctl: %s\n", e.what());
     return 2;
@@ -419,11 +521,8 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   MonotonicClock clock;
   const std::int64_t dt_ns = static_cast<std::int64_t>(std::llround(1e9 / fs.rate_hz));
   // Preallocated: the loop below allocates nothing (the samples stop at capacity).
-  const std::size_t max_samples = static_cast<std::size_t>((fs.tracking_duration_s + 120.0) * fs.rate_hz);
-  std::vector<double> wake_us, period_us, rx_to_tx_us;
-  wake_us.reserve(max_samples);
-  period_us.reserve(max_samples);
-  rx_to_tx_us.reserve(max_samples);
+  // Fixed memory however long the rig runs (control/histogram.hpp).
+  LogHistogram wake_us(kLatencyUnit_us), period_us(kLatencyUnit_us), rx_to_tx_us(kLatencyUnit_us);
   // State changes are printed by a console thread, not by the loop (no
   // stdout in the loop): the loop publishes state and fault in one atomic.
   auto pack = [](FirmwareState st, FirmwareFault f) {
@@ -433,8 +532,19 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   std::atomic<bool> loop_done{false};
   std::thread console([&published, &loop_done] {
     std::uint32_t shown = 0xFFFFFFFFu;
+    int signals_shown = 0;
     for (bool last_round = false; !last_round;) {
       last_round = loop_done.load(std::memory_order_acquire);
+      const int signals = g_signals.load();
+      if (signals != signals_shown) {
+        std::fprintf(stderr,
+                     signals_shown == 0 ? "winchctl: %s: stop requested (the normal stop path)\n"
+                                        : "winchctl: %s and another signal: the stop path continues, the grab is "
+                                          "not dropped (SIGKILL would end the process at once and leave the drives "
+                                          "to their watchdogs)\n",
+                     signal_name(g_first_signal.load()));
+        signals_shown = signals;
+      }
       const std::uint32_t v = published.load(std::memory_order_acquire);
       if (v != shown) {
         shown = v;
@@ -448,12 +558,21 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
       if (!last_round) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   });
+  // Whatever leaves this function from here on, the console thread is
+  // joined (a joinable std::thread's destructor would std::terminate and
+  // lose the log's last rows).
+  struct JoinConsole {
+    std::atomic<bool>& done;
+    std::thread& thread;
+    ~JoinConsole() {
+      done.store(true, std::memory_order_release);
+      if (thread.joinable()) thread.join();
+    }
+  } join_console{loop_done, console};
 
   // After the helper threads exist: SCHED_FIFO and the affinity apply to
   // this (the loop's) thread only; the writer and the console stay ordinary.
   for (const std::string& w : apply_realtime(rt)) std::fprintf(stderr, "winchctl: warning: %s\n", w.c_str());
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
 
   long overruns = 0;
   std::uint64_t k = 0;
@@ -470,14 +589,13 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
     const bool overran = missed > 0;
     overruns += static_cast<long>(missed);
     deadline += missed * dt_ns;
-    if (wake_us.size() < wake_us.capacity()) wake_us.push_back(wake_latency_us);
-    if (last_wake != 0 && period_us.size() < period_us.capacity())
-      period_us.push_back(1e-3 * static_cast<double>(now - last_wake));
+    wake_us.record(wake_latency_us);
+    if (last_wake != 0) period_us.record(1e-3 * static_cast<double>(now - last_wake));
     last_wake = now;
     if (g_stop) fw.request_stop();
     fw.step(now, overran);
     const FirmwareTelemetry& tm = fw.telemetry();
-    if (tm.rx_to_tx_us >= 0.0 && rx_to_tx_us.size() < rx_to_tx_us.capacity()) rx_to_tx_us.push_back(tm.rx_to_tx_us);
+    if (tm.rx_to_tx_us >= 0.0) rx_to_tx_us.record(tm.rx_to_tx_us);
     if (tlog) (void)tlog->push(make_firmware_log_row(tm, k, now, wake_latency_us));  // a drop is counted
     ++k;
     published.store(pack(fw.state(), fw.fault()), std::memory_order_release);
@@ -509,8 +627,15 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   j["frames_unclaimed"] = fc.frames_unclaimed;
   j["frames_rejected"] = fc.frames_rejected;
   j["send_failures"] = fc.send_failures;
-  if (tlog) j["log"] = log_json(main_log, log_stats);
-  if (recorder) j["candump"] = candump_json(candump_path, candump_stats);
+  add_signal_json(j, false);  // on a rig every signal takes the stop path to its end
+  if (tlog) {
+    warn_incomplete("log", main_log, log_stats);
+    j["log"] = log_json(main_log, log_stats);
+  }
+  if (recorder) {
+    warn_incomplete("candump", candump_path, candump_stats);
+    j["candump"] = candump_json(candump_path, candump_stats);
+  }
   nlohmann::json jb = nlohmann::json::array();
   for (std::size_t i = 0; i < sockets.size(); ++i) {
     const BusCounters& c = sockets[i]->counters();
@@ -560,9 +685,24 @@ int run_replay(const RigConfig& cfg_in, const std::string& log_path, const std::
     std::fprintf(csv.get(), "%s\n", replay_csv_header());
   }
   std::FILE* const f = csv.get();
-  const ReplaySummary s = replay_candump(cfg, log_path, ro, [f](const ReplayRow& r) {
-    if (f != nullptr) write_replay_csv_row(f, r);
-  });
+  // A signal ends the replay (no bus, no load) between two rows: the rows
+  // written so far are whole lines, flushed and closed with the file.
+  struct Interrupted {};
+  std::uint64_t rows = 0;
+  ReplaySummary s;
+  try {
+    s = replay_candump(cfg, log_path, ro, [f, &rows](const ReplayRow& r) {
+      if (g_stop.load()) throw Interrupted{};
+      if (f != nullptr) write_replay_csv_row(f, r);
+      ++rows;
+    });
+  } catch (const Interrupted&) {
+    const bool ok = !csv || (std::ferror(csv.get()) == 0 && std::fclose(csv.release()) == 0);
+    std::fprintf(stderr, "winchctl --replay: %s: interrupted after %llu evaluations%s%s%s\n",
+                 signal_name(g_first_signal.load()), static_cast<unsigned long long>(rows),
+                 out.log_path.empty() ? "" : "; log ", out.log_path.c_str(), ok ? "" : ": write failed");
+    return interrupted_exit_code();
+  }
   if (csv && (std::ferror(csv.get()) != 0 || std::fclose(csv.release()) != 0))
     throw std::runtime_error(out.log_path + ": write failed");
   std::string buses;

@@ -13,8 +13,9 @@ include(GoogleTest)
 #   slow  : long simulation suites, run separately (ctest -L slow); not in the default run
 #
 # The tests that run threads: a ThreadSanitizer build (CDPR_TSAN, preset
-# tsan) builds and runs only these, and sim.winchctl_cli below (winchctl's
-# log writer and console threads). Add a test file here when it starts a thread.
+# tsan) builds and runs only these, and sim.winchctl_cli and
+# sim.winchctl_realtime_* below (winchctl's log writer and console threads).
+# Add a test file here when it starts a thread.
 set(CDPR_THREADED_TESTS
     firmware/test_telemetry_log.cpp           # SpscRing, TelemetryLog and its writer thread
     firmware/test_firmware_no_allocation.cpp  # the firmware loop with the log's writer thread
@@ -69,6 +70,25 @@ if(CDPR_DEBIAN_PYTHON AND TARGET winchctl)
   add_test(NAME sim.winchctl_cli
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/firmware/winchctl_cli.sh $<TARGET_FILE:winchctl> ${CMAKE_BINARY_DIR}/winchctl_cli)
   set_tests_properties(sim.winchctl_cli PROPERTIES LABELS "sim" TIMEOUT 300)
+  # winchctl --sim --realtime --rate 1000 on the real clock: the log and the
+  # candump log have every period on each exit path (a normal end, a writer
+  # stalled 3 s behind a FIFO, SIGINT, SIGTERM, a second SIGINT), nothing
+  # dropped (tests/firmware/winchctl_realtime_log.py). Threaded: in the TSan
+  # build too.
+  foreach(_case
+      complete:winchctl_realtime_1khz_logs_every_period_and_drops_none
+      stalled-writer:winchctl_realtime_1khz_ring_absorbs_a_3s_writer_stall
+      sigint:winchctl_realtime_sigint_lands_and_logs_every_period
+      sigterm:winchctl_realtime_sigterm_lands_and_logs_every_period
+      second-sigint:winchctl_realtime_second_sigint_exits_130_and_logs_every_period)
+    string(REPLACE ":" ";" _case ${_case})
+    list(GET _case 0 _mode)
+    list(GET _case 1 _name)
+    add_test(NAME sim.${_name}
+      COMMAND ${CDPR_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/firmware/winchctl_realtime_log.py
+              $<TARGET_FILE:winchctl> ${CMAKE_BINARY_DIR}/winchctl_realtime_log/${_mode} ${_mode})
+    set_tests_properties(sim.${_name} PROPERTIES LABELS "sim" TIMEOUT 300)
+  endforeach()
 endif()
 
 # Everything below is single-threaded, or needs the kernel (vcan, SCHED_FIFO):

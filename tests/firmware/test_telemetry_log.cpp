@@ -182,6 +182,24 @@ TEST(TelemetryRing, PushOnAFullRingReturnsFalseCountsTheDropAndNeverOverwrites) 
   EXPECT_EQ(ring.dropped(), 2u);
 }
 
+TEST(TelemetryRing, MaxFillIsTheLargestBacklogTheConsumerFoundAndIsNeverLowered) {
+  SpscRing<Sample> ring(16);
+  Sample s;
+  EXPECT_EQ(ring.max_fill(), 0u);
+  for (std::uint64_t k = 0; k < 5; ++k) ASSERT_TRUE(ring.try_push(sample(k)));
+  ASSERT_TRUE(ring.try_pop(s));  // finds 5 rows waiting
+  EXPECT_EQ(ring.max_fill(), 5u);
+  for (std::uint64_t k = 5; k < 8; ++k) ASSERT_TRUE(ring.try_push(sample(k)));
+  while (ring.try_pop(s)) {
+  }
+  EXPECT_EQ(ring.max_fill(), 5u);  // the next backlog it found was 3 rows
+  for (std::uint64_t k = 8; k < 24; ++k) ASSERT_TRUE(ring.try_push(sample(k)));
+  EXPECT_FALSE(ring.try_push(sample(24)));  // full: 16 rows
+  ASSERT_TRUE(ring.try_pop(s));
+  EXPECT_EQ(ring.max_fill(), 16u);
+  EXPECT_EQ(ring.max_fill(), ring.capacity());  // no headroom left: the drop above
+}
+
 TEST(TelemetryRing, ARingOfOneRowHoldsOneRow) {
   SpscRing<Sample> ring(1);
   EXPECT_EQ(ring.capacity(), 1u);
@@ -329,6 +347,24 @@ TEST(TelemetryLog, CountsDropsWhileTheWriterIsBlockedAndWritesTheAcceptedRowsInO
   std::vector<std::uint64_t> expected = range(0, 9);  // 0..8, then the gap 9..199, then 200..204
   for (std::uint64_t k = 200; k < 205; ++k) expected.push_back(k);
   expect_log(csv.path(), "k,value", expected);
+}
+
+TEST(TelemetryLog, ReportsTheBacklogOfAStalledWriterAsTheRingsMaxFill) {
+  // The writer is held on row 0 while 300 rows arrive: when it comes back it
+  // finds exactly those 300 waiting, the headroom the stats report.
+  TempCsv csv;
+  close_gate();
+  TelemetryLog<Sample> log(csv.path(), "k,value", &write_sample_gated, 512);
+  ASSERT_TRUE(log.push(sample(0)));
+  ASSERT_TRUE(wait_until([] { return g_rows_at_gate.load() == 1; }));
+  for (std::uint64_t k = 1; k <= 300; ++k) ASSERT_TRUE(log.push(sample(k)));
+  g_gate_open = true;
+  const TelemetryLogStats s = log.close();
+  EXPECT_EQ(s.ring_rows, 512u);
+  EXPECT_EQ(s.ring_max_fill, 300u);
+  EXPECT_EQ(s.rows_written, 301u);
+  EXPECT_EQ(s.rows_dropped, 0u);
+  expect_log(csv.path(), "k,value", range(0, 301));
 }
 
 TEST(TelemetryLog, ALongPollPeriodLetsATinyRingOverflowAndTheGapsShowInK) {
