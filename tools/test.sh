@@ -4,7 +4,8 @@
 #                  the benchmark binary built (not timed here: benchmarks print,
 #                  tests never time).
 #   2. asan+ubsan  AddressSanitizer + UndefinedBehaviorSanitizer build (gcc):
-#                  the unit and sim tests again.
+#                  the unit, sim, faults and soak tests again (every test
+#                  that runs the simulated rig in process).
 #   3. tsan        ThreadSanitizer build (gcc, natively): the tests that run
 #                  threads (tests/CMakeLists.txt: CDPR_THREADED_TESTS and
 #                  sim.winchctl_cli).
@@ -91,12 +92,12 @@ fi
 end_phase
 
 if [ "$run_asan" = 1 ]; then
-  begin_phase asan+ubsan "ASan+UBSan build, unit and sim tests"
+  begin_phase asan+ubsan "ASan+UBSan build, unit, sim, faults and soak tests"
   step "asan+ubsan: configure + build"
   cmake --preset asan >/dev/null
   cmake --build --preset asan -j "$jobs"
-  step "asan+ubsan: unit and sim tests"
-  ctest --preset asan -j "$jobs" -L 'unit|sim' -LE slow
+  step "asan+ubsan: unit, sim, faults and soak tests"
+  ctest --preset asan -j "$jobs" -L 'unit|sim|faults|soak' -LE slow
   end_phase
 fi
 
