@@ -128,6 +128,108 @@ struct TensionNeed {
 
 [[nodiscard]] std::string vec_text(const Vec3& v) { return format("(%.6g, %.6g, %.6g)", v.x(), v.y(), v.z()); }
 
+// What one instant is checked against, by both verifications.
+struct PointBounds {
+  const RigModel* model = nullptr;
+  double orientation = 1.0;  // of the pulleys' quadrilateral
+  double h_m = 0.0;          // lowest pulley
+  Vec3 lo_m = Vec3::Zero(), hi_m = Vec3::Zero();
+  const char* box_name = "";  // how the message names the box
+  TensionSettings tension{};
+  const char* floor_name = "";  // how the message names the lower tension bound
+};
+
+[[nodiscard]] PointBounds make_bounds(const RigModel& m, double margin_m, double floor_N, const char* box_name,
+                                      const char* floor_name) noexcept {
+  PointBounds b;
+  b.model = &m;
+  b.orientation = hull_orientation(m);
+  b.h_m = lowest_pulley_m(m);
+  b.lo_m = m.workspace_min_m - Vec3::Constant(margin_m);
+  b.hi_m = m.workspace_max_m + Vec3::Constant(margin_m);
+  b.box_name = box_name;
+  // The cycle's tension settings (ControlCycle's constructor); the vertical
+  // weight only shapes the infeasible fallback, not the feasibility test.
+  b.tension.tension_min_N = floor_N;
+  b.tension.tension_max_N = m.tension_max_N;
+  b.tension.tension_reference_N = m.tension_reference_N;
+  b.floor_name = floor_name;
+  return b;
+}
+
+// A violation found at one instant: reason, value, limit, axis / cable and text.
+struct PointFault {
+  TrajectoryViolation reason = TrajectoryViolation::kNone;
+  double value = 0.0, limit = 0.0;
+  int axis = -1, cable = -1;
+  std::string what;
+};
+
+// Finite, strictly below the pulleys, strictly inside their quadrilateral,
+// inside the box: false with `f` filled in on the first that fails.
+[[nodiscard]] bool geometry_ok(const PointBounds& b, const TrajectorySample& s, PointFault& f) {
+  const Vec3& p = s.p_WD_m;
+  if (!sample_finite(s)) {
+    f.reason = TrajectoryViolation::kNonFinite;
+    f.what = "the reference is not finite (p " + vec_text(p) + " m, v " + vec_text(s.v_WD_mps) + " m/s, a " +
+             vec_text(s.a_WD_mps2) + " m/s^2)";
+    return false;
+  }
+  if (!(p.z() < b.h_m)) {
+    f.reason = TrajectoryViolation::kAbovePulleys;
+    f.value = p.z();
+    f.limit = b.h_m;
+    f.what = format("grab at z = %.6g m is not below the pulleys (height %.6g m)", p.z(), b.h_m);
+    return false;
+  }
+  if (const int edge = hull_edge_outside(*b.model, b.orientation, p); edge >= 0) {
+    f.reason = TrajectoryViolation::kOutsidePulleyHull;
+    f.cable = edge;
+    f.what = format(
+        "grab at (x, y) = (%.6g, %.6g) m is not inside the pulleys' x-y quadrilateral (edge A%d-A%d): "
+        "four pulling cables cannot hold it",
+        p.x(), p.y(), edge + 1, (edge + 1) % kNumCables + 1);
+    return false;
+  }
+  // Same limits, order and inclusivity as check_trajectory.
+  for (int i = 0; i < 3; ++i) {
+    if (p[i] < b.lo_m[i] || p[i] > b.hi_m[i]) {
+      f.reason = TrajectoryViolation::kOutsideWorkspace;
+      f.axis = i;
+      f.value = p[i];
+      f.limit = p[i] < b.lo_m[i] ? b.lo_m[i] : b.hi_m[i];
+      f.what = "position " + vec_text(p) +
+               format(" m is outside %s (%c in [%g, %g] m)", b.box_name, kAxisNames[static_cast<std::size_t>(i)],
+                      b.lo_m[i], b.hi_m[i]);
+      return false;
+    }
+  }
+  return true;
+}
+
+// The force the reference needs from the nominal model the laws use
+// (tau = M0 a + G0, C0 = 0) within the tension bounds; `tr` gets the
+// distribution. False with `f` filled in when it is infeasible.
+[[nodiscard]] bool tensions_ok(const PointBounds& b, const TrajectorySample& s, TensionResult& tr, PointFault& f) {
+  const RigModel& m = *b.model;
+  const Vec3& p = s.p_WD_m;
+  const Vec3 force_N = m.mass_kg * (s.a_WD_mps2 + Vec3(0.0, 0.0, m.gravity_mps2));
+  const Mat34 W = structure_matrix(cable_jacobian(m, p));
+  tr = distribute_tensions(W, force_N, b.tension);
+  if (tr.feasible) return true;
+  const double lo = b.tension.tension_min_N;
+  const TensionNeed need = worst_cable(W, force_N, lo, m.tension_max_N);
+  f.reason = TrajectoryViolation::kTensionInfeasible;
+  f.cable = need.cable;
+  f.value = need.need_N;
+  f.limit = need.above_max ? m.tension_max_N : lo;
+  f.what = format("cable %d would need %.6g N %s %s %g N", need.cable + 1, need.need_N, need.above_max ? ">" : "<",
+                  need.above_max ? "tension max" : b.floor_name, f.limit) +
+           (need.above_max ? "" : " (cables only pull)") + " for the force m (a + g) = " + vec_text(force_N) +
+           " N at " + vec_text(p) + " m";
+  return false;
+}
+
 }  // namespace
 
 std::string_view trajectory_violation_name(TrajectoryViolation v) noexcept {
@@ -158,23 +260,18 @@ TrajectoryVerdict verify_trajectory(const RigModel& model, const Trajectory& tra
     return verdict;
   }
 
-  // The cycle's tension settings (ControlCycle's constructor); the vertical
-  // weight only shapes the infeasible fallback, not the feasibility test.
-  TensionSettings tension;
-  tension.tension_min_N = model.tension_min_N;
-  tension.tension_max_N = model.tension_max_N;
-  tension.tension_reference_N = model.tension_reference_N;
-  const double orientation = hull_orientation(model);
-  const double h_m = lowest_pulley_m(model);
+  const PointBounds bounds = make_bounds(model, 0.0, model.tension_min_N, "the workspace", "tension min");
   bool any_tension = false;
 
-  auto fail = [&](double t, TrajectoryViolation reason, double value, double limit, std::string what) {
+  auto fail = [&](double t, const PointFault& f) {
     verdict.ok = false;
     verdict.first_bad_time_s = t;
-    verdict.reason = reason;
-    verdict.value = value;
-    verdict.limit = limit;
-    verdict.message = format("t = %.3f s: ", t) + what;
+    verdict.reason = f.reason;
+    verdict.value = f.value;
+    verdict.limit = f.limit;
+    verdict.axis = f.axis;
+    verdict.cable = f.cable;
+    verdict.message = format("t = %.3f s: ", t) + f.what;
     return false;
   };
 
@@ -182,58 +279,26 @@ TrajectoryVerdict verify_trajectory(const RigModel& model, const Trajectory& tra
   auto check = [&](double t) -> bool {
     ++verdict.samples;
     const TrajectorySample s = trajectory.sample(t);
-    const Vec3& p = s.p_WD_m;
-    if (!sample_finite(s)) {
-      return fail(t, TrajectoryViolation::kNonFinite, 0.0, 0.0,
-                  "the reference is not finite (p " + vec_text(p) + " m, v " + vec_text(s.v_WD_mps) + " m/s, a " +
-                      vec_text(s.a_WD_mps2) + " m/s^2)");
-    }
-    if (!(p.z() < h_m)) {
-      return fail(t, TrajectoryViolation::kAbovePulleys, p.z(), h_m,
-                  format("grab at z = %.6g m is not below the pulleys (height %.6g m)", p.z(), h_m));
-    }
-    if (const int edge = hull_edge_outside(model, orientation, p); edge >= 0) {
-      verdict.cable = edge;
-      return fail(t, TrajectoryViolation::kOutsidePulleyHull, 0.0, 0.0,
-                  format("grab at (x, y) = (%.6g, %.6g) m is not inside the pulleys' x-y quadrilateral (edge A%d-A%d): "
-                         "four pulling cables cannot hold it",
-                         p.x(), p.y(), edge + 1, (edge + 1) % kNumCables + 1));
-    }
-    // Same limits, order and inclusivity as check_trajectory.
-    for (int i = 0; i < 3; ++i) {
-      const double lo = model.workspace_min_m[i], hi = model.workspace_max_m[i];
-      if (p[i] < lo || p[i] > hi) {
-        verdict.axis = i;
-        return fail(t, TrajectoryViolation::kOutsideWorkspace, p[i], p[i] < lo ? lo : hi,
-                    "position " + vec_text(p) +
-                        format(" m is outside the workspace (%c in [%g, %g] m)",
-                               kAxisNames[static_cast<std::size_t>(i)], lo, hi));
-      }
-    }
+    PointFault f;
+    if (!geometry_ok(bounds, s, f)) return fail(t, f);
     const double speed = s.v_WD_mps.norm();
     if (speed > model.max_speed_mps) {
-      return fail(t, TrajectoryViolation::kSpeedAboveLimit, speed, model.max_speed_mps,
-                  format("speed %.6g m/s > max speed %g m/s", speed, model.max_speed_mps));
+      f.reason = TrajectoryViolation::kSpeedAboveLimit;
+      f.value = speed;
+      f.limit = model.max_speed_mps;
+      f.what = format("speed %.6g m/s > max speed %g m/s", speed, model.max_speed_mps);
+      return fail(t, f);
     }
     const double accel = s.a_WD_mps2.norm();
     if (accel > model.max_accel_mps2) {
-      return fail(t, TrajectoryViolation::kAccelerationAboveLimit, accel, model.max_accel_mps2,
-                  format("acceleration %.6g m/s^2 > max acceleration %g m/s^2", accel, model.max_accel_mps2));
+      f.reason = TrajectoryViolation::kAccelerationAboveLimit;
+      f.value = accel;
+      f.limit = model.max_accel_mps2;
+      f.what = format("acceleration %.6g m/s^2 > max acceleration %g m/s^2", accel, model.max_accel_mps2);
+      return fail(t, f);
     }
-    // tau = M0 a_d + C0 v_d + G0 with the nominal model (C0 = 0).
-    const Vec3 force_N = model.mass_kg * (s.a_WD_mps2 + Vec3(0.0, 0.0, model.gravity_mps2));
-    const Mat34 W = structure_matrix(cable_jacobian(model, p));
-    const TensionResult tr = distribute_tensions(W, force_N, tension);
-    if (!tr.feasible) {
-      const TensionNeed need = worst_cable(W, force_N, model.tension_min_N, model.tension_max_N);
-      verdict.cable = need.cable;
-      const double limit = need.above_max ? model.tension_max_N : model.tension_min_N;
-      return fail(t, TrajectoryViolation::kTensionInfeasible, need.need_N, limit,
-                  format("cable %d would need %.6g N %s tension %s %g N", need.cable + 1, need.need_N,
-                         need.above_max ? ">" : "<", need.above_max ? "max" : "min", limit) +
-                      (need.above_max ? "" : " (cables only pull)") +
-                      " for the force m (a + g) = " + vec_text(force_N) + " N at " + vec_text(p) + " m");
-    }
+    TensionResult tr;
+    if (!tensions_ok(bounds, s, tr, f)) return fail(t, f);
     const double hi = tr.tension_N.maxCoeff(), lo = tr.tension_N.minCoeff();
     verdict.max_tension_N = any_tension ? std::max(verdict.max_tension_N, hi) : hi;
     verdict.min_tension_N = any_tension ? std::min(verdict.min_tension_N, lo) : lo;
@@ -286,63 +351,25 @@ TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSetting
         format("cannot verify the stop paths: duration %g s, step %g s, or the stop settings", duration_s, step_s);
     return verdict;
   }
-  TensionSettings tension;
-  tension.tension_min_N = st.tension_floor_N;
-  tension.tension_max_N = model.tension_max_N;
-  tension.tension_reference_N = model.tension_reference_N;
-  const double orientation = hull_orientation(model);
-  const double h_m = lowest_pulley_m(model);
-  const Vec3 lo = model.workspace_min_m - Vec3::Constant(st.workspace_margin_m);
-  const Vec3 hi = model.workspace_max_m + Vec3::Constant(st.workspace_margin_m);
-
-  auto fail = [&](double t, TrajectoryViolation reason, double value, double limit, const std::string& path,
-                  double along_s, const std::string& what) {
-    verdict.ok = false;
-    verdict.first_bad_time_s = t;
-    verdict.reason = reason;
-    verdict.value = value;
-    verdict.limit = limit;
-    verdict.message = format("t = %.3f s: %s, %.3f s into it: ", t, path.c_str(), along_s) + what;
-    return false;
-  };
+  const PointBounds bounds = make_bounds(model, st.workspace_margin_m, st.tension_floor_N,
+                                         "the workspace grown by its margin", "the stop's tension floor");
   // One instant of a path; false (verdict filled in) on a violation.
   auto check = [&](double t, const TrajectorySample& s, const std::string& path, double along_s) -> bool {
-    const Vec3& p = s.p_WD_m;
-    if (!sample_finite(s)) return fail(t, TrajectoryViolation::kNonFinite, 0.0, 0.0, path, along_s, "not finite");
-    if (!(p.z() < h_m)) {
-      return fail(t, TrajectoryViolation::kAbovePulleys, p.z(), h_m, path, along_s,
-                  format("z = %.6g m is not below the pulleys (height %.6g m)", p.z(), h_m));
+    PointFault f;
+    TensionResult tr;
+    if (geometry_ok(bounds, s, f) && tensions_ok(bounds, s, tr, f)) {
+      ++verdict.samples;
+      return true;
     }
-    if (const int edge = hull_edge_outside(model, orientation, p); edge >= 0) {
-      verdict.cable = edge;
-      return fail(t, TrajectoryViolation::kOutsidePulleyHull, 0.0, 0.0, path, along_s,
-                  format("(x, y) = (%.6g, %.6g) m is outside the pulleys' x-y quadrilateral (edge A%d-A%d)", p.x(),
-                         p.y(), edge + 1, (edge + 1) % kNumCables + 1));
-    }
-    for (int i = 0; i < 3; ++i) {
-      if (p[i] < lo[i] || p[i] > hi[i]) {
-        verdict.axis = i;
-        return fail(t, TrajectoryViolation::kOutsideWorkspace, p[i], p[i] < lo[i] ? lo[i] : hi[i], path, along_s,
-                    "position " + vec_text(p) +
-                        format(" m is outside the workspace grown by its margin (%c in [%g, %g] m)",
-                               kAxisNames[static_cast<std::size_t>(i)], lo[i], hi[i]));
-      }
-    }
-    const Vec3 force_N = model.mass_kg * (s.a_WD_mps2 + Vec3(0.0, 0.0, model.gravity_mps2));
-    const Mat34 W = structure_matrix(cable_jacobian(model, p));
-    const TensionResult tr = distribute_tensions(W, force_N, tension);
-    if (!tr.feasible) {
-      const TensionNeed need = worst_cable(W, force_N, st.tension_floor_N, model.tension_max_N);
-      verdict.cable = need.cable;
-      const double limit = need.above_max ? model.tension_max_N : st.tension_floor_N;
-      return fail(
-          t, TrajectoryViolation::kTensionInfeasible, need.need_N, limit, path, along_s,
-          format("cable %d would need %.6g N %s %s %g N", need.cable + 1, need.need_N, need.above_max ? ">" : "<",
-                 need.above_max ? "tension max" : "the stop's tension floor", limit) +
-              " for m (a + g) = " + vec_text(force_N) + " N at " + vec_text(p) + " m");
-    }
-    ++verdict.samples;
-    return true;
+    verdict.ok = false;
+    verdict.first_bad_time_s = t;
+    verdict.reason = f.reason;
+    verdict.value = f.value;
+    verdict.limit = f.limit;
+    verdict.axis = f.axis;
+    verdict.cable = f.cable;
+    verdict.message = format("t = %.3f s: %s, %.3f s into it: ", t, path.c_str(), along_s) + f.what;
+    return false;
   };
   const int n = st.samples_per_path;
   auto check_stop_and_landing = [&](double t, const TrajectorySample& from, double decel, const char* kind) -> bool {
