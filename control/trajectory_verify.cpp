@@ -165,6 +165,17 @@ struct PointFault {
   std::string what;
 };
 
+void record_failure(TrajectoryVerdict& v, double t, const PointFault& f, const std::string& prefix) {
+  v.ok = false;
+  v.first_bad_time_s = t;
+  v.reason = f.reason;
+  v.value = f.value;
+  v.limit = f.limit;
+  v.axis = f.axis;
+  v.cable = f.cable;
+  v.message = prefix + f.what;
+}
+
 // Finite, strictly below the pulleys, strictly inside their quadrilateral,
 // inside the box: false with `f` filled in on the first that fails.
 [[nodiscard]] bool geometry_ok(const PointBounds& b, const TrajectorySample& s, PointFault& f) {
@@ -264,14 +275,7 @@ TrajectoryVerdict verify_trajectory(const RigModel& model, const Trajectory& tra
   bool any_tension = false;
 
   auto fail = [&](double t, const PointFault& f) {
-    verdict.ok = false;
-    verdict.first_bad_time_s = t;
-    verdict.reason = f.reason;
-    verdict.value = f.value;
-    verdict.limit = f.limit;
-    verdict.axis = f.axis;
-    verdict.cable = f.cable;
-    verdict.message = format("t = %.3f s: ", t) + f.what;
+    record_failure(verdict, t, f, format("t = %.3f s: ", t));
     return false;
   };
 
@@ -361,14 +365,7 @@ TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSetting
       ++verdict.samples;
       return true;
     }
-    verdict.ok = false;
-    verdict.first_bad_time_s = t;
-    verdict.reason = f.reason;
-    verdict.value = f.value;
-    verdict.limit = f.limit;
-    verdict.axis = f.axis;
-    verdict.cable = f.cable;
-    verdict.message = format("t = %.3f s: %s, %.3f s into it: ", t, path.c_str(), along_s) + f.what;
+    record_failure(verdict, t, f, format("t = %.3f s: %s, %.3f s into it: ", t, path.c_str(), along_s));
     return false;
   };
   const int n = st.samples_per_path;
