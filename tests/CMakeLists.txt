@@ -6,7 +6,7 @@ include(GoogleTest)
 #   unit  : fast, pure functions            (tests/control, tests/loader, tests/hal)
 #   sim   : closed-loop simulation tests    (tests/sim, tests/firmware)
 #   hil   : the real kernel CAN stack on vcan (through tools/vcan-vm where the
-#           kernel has no CAN), one ctest entry per executable so the VM boots once
+#           kernel has no CAN): one VM boot (hil.vm_session), one check per behaviour
 #   tools : scripts (plots, formatting)
 #   faults: the fault-injection campaign (tests/faults, docs/safety.md)
 #   soak  : one simulated hour of pick-and-place, creep and a drum slip (tests/soak)
@@ -100,20 +100,23 @@ if(CDPR_TSAN)
   return()
 endif()
 
-# SocketCanBus against the real kernel CAN stack on vcan0/vcan1. Where this
-# kernel has no CAN (AF_CAN: EAFNOSUPPORT) tools/vcan-vm runs the binary in a
-# throwaway qemu VM whose kernel has vcan; it is never skipped.
+# SocketCanBus against the real kernel CAN stack on vcan0/vcan1 (run by
+# hil.vm_session below, checked by hil.socketcan_vcan; never skipped).
 add_executable(hal_test_socketcan_vcan hal/test_socketcan_vcan.cpp)
 target_include_directories(hal_test_socketcan_vcan PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hal_test_socketcan_vcan PRIVATE cdpr_hal GTest::gtest GTest::gtest_main Threads::Threads)
-add_test(NAME hil.socketcan_vcan
-  COMMAND ${PROJECT_SOURCE_DIR}/tools/vcan-vm --timeout 300 -- $<TARGET_FILE:hal_test_socketcan_vcan>)
-set_tests_properties(hil.socketcan_vcan PROPERTIES LABELS "hil" TIMEOUT 900 RUN_SERIAL TRUE WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # The plotting tool's own test (Debian's python3-matplotlib).
 if(CDPR_DEBIAN_PYTHON)
   add_test(NAME tools.plot_run COMMAND ${CDPR_DEBIAN_PYTHON} ${PROJECT_SOURCE_DIR}/tools/test_plot_run.py)
   set_tests_properties(tools.plot_run PROPERTIES LABELS "tools" TIMEOUT 300)
+  # The campaign writes each case's height (CDPR_CAMPAIGN_DIR) and
+  # tools/plot_campaign.py draws them: one panel per case, a PNG.
+  add_test(NAME tools.plot_campaign
+    COMMAND sh -c "rm -rf \"$1\" && CDPR_CAMPAIGN_DIR=\"$1\" \"$2\" > /dev/null && \"$3\" \"$4\" \"$1\" --out \"$1/heights.png\" && test -s \"$1/heights.png\" && test $(ls \"$1\"/*.csv | wc -l) -ge 15"
+            _ ${CMAKE_BINARY_DIR}/campaign $<TARGET_FILE:faults_test_fault_campaign> ${CDPR_DEBIAN_PYTHON}
+            ${PROJECT_SOURCE_DIR}/tools/plot_campaign.py)
+  set_tests_properties(tools.plot_campaign PROPERTIES LABELS "tools" TIMEOUT 300)
 endif()
 
 find_program(CDPR_CLANG_FORMAT clang-format)
@@ -122,11 +125,37 @@ if(CDPR_CLANG_FORMAT)
   set_tests_properties(tools.clang_format PROPERTIES LABELS "tools")
 endif()
 
-# HIL: the simulated rig (winchsim serve) and the firmware (winchctl) as two
-# processes on vcan0/vcan1 (in the qemu VM where the kernel has no CAN).
-add_test(NAME hil.two_process_vcan
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hil/two_process_vcan.sh ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/hil)
-set_tests_properties(hil.two_process_vcan PROPERTIES LABELS "hil" TIMEOUT 900 RUN_SERIAL TRUE)
+# HIL (label hil): every vcan job in ONE boot of tools/vcan-vm (natively where
+# the kernel has vcan). The fixture's setup hil.vm_session runs the jobs in
+# sequence (tests/hil/vm_jobs.sh: the SocketCanBus gtest binary, winchsim
+# serve + winchctl --can tracking paper-smooth, and the fault runs) and writes
+# each job's outputs under build/hil/<job>/; it fails only if the session
+# itself does not complete. Each check (tests/hil/check_hil.py) then judges one
+# behaviour on the host; `ctest -R hil.fault_axis` alone pulls the setup in,
+# `ctest -R hil.fault -FS hil_vm` re-judges the last session without a boot.
+if(CDPR_DEBIAN_PYTHON AND TARGET winchctl AND TARGET winchsim)
+  set(CDPR_HIL_OUT ${CMAKE_BINARY_DIR}/hil)
+  add_test(NAME hil.vm_session
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hil/vm_session.sh ${CMAKE_BINARY_DIR}/bin
+            $<TARGET_FILE:hal_test_socketcan_vcan> ${CDPR_HIL_OUT})
+  set_tests_properties(hil.vm_session PROPERTIES LABELS "hil" TIMEOUT 900 RUN_SERIAL TRUE FIXTURES_SETUP hil_vm)
+  # check name -> job
+  set(_cdpr_hil_checks
+      "hil.socketcan_vcan=socketcan"
+      "hil.two_process_vcan=two_process"
+      "hil.fault_silent_node_caught_as_encoder_stale=fault_silent_node"
+      "hil.fault_frozen_encoder_caught_by_the_lengths=fault_frozen_encoder"
+      "hil.fault_axis_error_caught_with_its_bits=fault_axis_error")
+  foreach(_check ${_cdpr_hil_checks})
+    string(REPLACE "=" ";" _pair ${_check})
+    list(GET _pair 0 _name)
+    list(GET _pair 1 _job)
+    add_test(NAME ${_name}
+      COMMAND ${CDPR_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/hil/check_hil.py ${_job} ${CDPR_HIL_OUT}
+              --bin ${CMAKE_BINARY_DIR}/bin)
+    set_tests_properties(${_name} PROPERTIES LABELS "hil" TIMEOUT 120 FIXTURES_REQUIRED hil_vm)
+  endforeach()
+endif()
 
 # The loop-timing benchmark (bench/loop_timing.sh: winchctl --sim --realtime
 # next to cyclictest) must keep running: one 1 s round, the table printed,

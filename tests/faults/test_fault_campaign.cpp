@@ -7,8 +7,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -26,6 +28,26 @@ std::vector<SimLogRow> g_rows;
 bool keep(void*, const SimLogRow& r) {
   g_rows.push_back(r);
   return true;
+}
+
+// CDPR_CAMPAIGN_DIR set: each case's true height, every 10 ms, into
+// <dir>/<case>.csv for tools/plot_campaign.py (docs/safety.md).
+void write_case_csv(const std::string& name, double fault_t_s) {
+  const char* dir = std::getenv("CDPR_CAMPAIGN_DIR");
+  if (dir == nullptr || *dir == '\0') return;
+  std::string slug;
+  for (const char ch : name) slug += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path path = std::filesystem::path(dir) / (slug + ".csv");
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  ASSERT_NE(f, nullptr) << path;
+  std::fprintf(f, "# %s\n# detected_s=%.6f\nt_s,z_m,state\n", name.c_str(), fault_t_s);
+  for (std::size_t i = 0; i < g_rows.size(); i += 10) {
+    const SimLogRow& r = g_rows[i];
+    std::fprintf(f, "%.4f,%.5f,%s\n", r.fw.fw_t_s, r.truth.p_WG_m[2],
+                 std::string(firmware_state_name(static_cast<FirmwareState>(r.fw.state))).c_str());
+  }
+  std::fclose(f);
 }
 
 struct Case {
@@ -79,6 +101,7 @@ Case run_case(const std::string& name, const RigConfig& hardware, const RigFault
     }
   }
   if (!g_rows.empty()) c.end_z_m = g_rows.back().truth.p_WG_m[2];
+  write_case_csv(name, c.fault_t_s);
   std::printf("| %s | %s (drive %d, detail 0x%x) | %s | %.3f s | %.4g s | %.1f mm | %s | %.3f m |\n", name.c_str(),
               std::string(firmware_fault_name(c.r.fault)).c_str(), c.r.fault_drive, c.r.fault_detail,
               std::string(fault_reaction_name(c.r.reaction)).c_str(), c.fault_t_s, c.r.fault_reaction_s, 1e3 * c.sag_m,

@@ -1,0 +1,435 @@
+#!/usr/bin/python3
+"""The HIL checks: judge, on the host, what one job of tests/hil/vm_jobs.sh
+left in OUT_DIR/<job>/ (CTest hil.vm_session ran them all in one VM boot).
+One CTest per behaviour; a job that failed, hung or left nothing fails its
+check with the reason, and prints where its files are.
+
+  check_hil.py socketcan   OUT_DIR
+  check_hil.py two_process OUT_DIR --bin BIN_DIR
+  check_hil.py fault_silent_node | fault_frozen_encoder | fault_axis_error  OUT_DIR
+
+socketcan: the SocketCanBus gtest binary exited 0, ran tests, none failed or
+skipped.
+
+two_process (unchanged from tests/hil/two_process_vcan.sh before the jobs
+shared a boot): winchctl arms the four drives, tracks paper-smooth and stops
+cleanly (exit 0, STOPPED, no fault); its log has every period; the true
+tracking error (truth log joined on CLOCK_MONOTONIC, tools/join_logs.py) is
+at most twice that of `winchctl --sim` at the same rate, per axis, RMS over
+trajectory time >= 4 s.
+
+fault_*: a fault injected by `winchsim serve --fault-...` while the firmware
+TRACKS (docs/safety.md). Asserted from winchctl's --metrics and --log and
+serve's --truth-log:
+  * the injection instant (rig time -> mono_s: the truth log's first row is
+    the rig's first step) fell inside TRACKING;
+  * the fault code, drive and detail documented for it;
+  * detection (the first fw.csv row with a fault, mono_s) within the stated
+    window after the injection (100 Hz under TCG: see BOUNDS);
+  * the reaction for feedback that cannot be trusted on this rig: without
+    brakes (config/paper.yaml) hold_open_loop_then_disarm: FAULT_OPEN_LOOP
+    holding constant tensions that carry the grab's weight at its last
+    trusted position (not the last command) for open_loop_hold_s, then the
+    drives disarmed (tensions 0, final state FAULT); winchctl exits 1;
+  * the grab's travel from detection to the disarm within the coasting bound
+    |v| T + a T^2 / 2 + 5 cm (v the true velocity at detection, T the hold,
+    a = (the rig's disturbance bound + a disarmed drive's held tension) / m:
+    the held weight cancels gravity and the cables' geometric stiffness
+    pulls back, so the grab coasts; holding the last command instead would
+    keep accelerating it);
+  * the grab does not reach the floor (sim.floor_z_m) before the disarm; after
+    it, without brakes, it comes down onto the floor (docs/safety.md);
+  * the firmware log is complete through the reaction: k contiguous, a row
+    per period, none dropped, FAULT_OPEN_LOOP rows up to the FAULT row.
+Each fault check prints its row for docs/safety.md.
+"""
+
+import argparse
+import csv
+import json
+import math
+import os
+import sys
+
+import yaml
+
+SRC = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(SRC, "tools"))
+
+RATE_HZ = 100.0  # vm_jobs.sh: the firmware's rate under TCG
+SETTLE_S = 4.0  # two_process: tracking errors over trajectory time >= 4 s
+
+DRV_FAULT = 0x20  # odrive::ODriveError::kDrvFault, what --fault-error-axis reports (RigFaults::error_code)
+# The rig's disturbance on the grab (winchsim serve's default --scenario
+# paper-smooth: DisturbanceParams::paper(), 0.25 sin(t) N on each axis): the
+# held weight does not carry it.
+DISTURBANCE_MAX_N = 0.25 * math.sqrt(3.0)
+
+# Detection windows after the injection, s, at 100 Hz under TCG (wake-ups up to
+# tens of ms late when the host is busy, tools/vcan-vm.md).
+BOUNDS = {
+    # (bridge + 1) periods without an estimate = 0.21 s; not before the
+    # bridge's 20 periods, and at most 9 periods late.
+    "fault_silent_node": (0.20, 0.30),
+    # the lengths miss a point for fk_residual_s (0.1 s), or a cable at its
+    # floor tension pays out while they do for slack_s (0.05 s), plus the first
+    # period that sees it; the in-process campaign's 0.3 s.
+    "fault_frozen_encoder": (0.0, 0.30),
+    # the next heartbeat (every 100 ms) carries the bits, plus a period and
+    # TCG lateness.
+    "fault_axis_error": (0.0, 0.20),
+}
+
+
+class Problems(list):
+    def check(self, ok, msg):
+        if not ok:
+            self.append(msg)
+        return ok
+
+
+def read_text(path):
+    with open(path) as f:
+        return f.read()
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def need_files(job_dir, names):
+    missing = [n for n in names if not os.path.exists(os.path.join(job_dir, n))]
+    if missing:
+        done = os.path.exists(os.path.join(os.path.dirname(job_dir), "session.done"))
+        for name in sorted(os.listdir(job_dir)) if os.path.isdir(job_dir) else []:
+            if name.endswith(".exit") or name in ("fw.txt", "serve.txt", "gtest.txt"):
+                text = read_text(os.path.join(job_dir, name)).rstrip().splitlines()
+                print(f"--- {name}" + (f" (last 20 of {len(text)} lines)" if len(text) > 20 else ""))
+                print("\n".join(text[-20:]))
+        print(f"FAILED: {job_dir}: no {', '.join(missing)} ("
+              + ("the session finished without this job's output: see hil.vm_session's output"
+                 if done else "hil.vm_session did not run or did not finish: run it, or see its output") + ")")
+        sys.exit(1)
+
+
+def finish(problems, what):
+    if problems:
+        print(f"FAILED: {what}: " + "; ".join(problems))
+        sys.exit(1)
+    print("1 passed, 0 failed")
+
+
+def show_job(job_dir):
+    for name in ("job.txt", "times.txt"):
+        p = os.path.join(job_dir, name)
+        if os.path.exists(p):
+            print(f"--- {p}")
+            print(read_text(p).rstrip())
+
+
+# ------------------------------------------------------------------ socketcan
+
+def check_socketcan(out):
+    d = os.path.join(out, "socketcan")
+    need_files(d, ["gtest.exit", "gtest.txt"])
+    p = Problems()
+    code = int(read_text(os.path.join(d, "gtest.exit")))
+    text = read_text(os.path.join(d, "gtest.txt"))
+    print(text.rstrip())
+    p.check(code == 0, f"hal_test_socketcan_vcan exit {code}" + (" (killed by timeout)" if code in (124, 137) else ""))
+    xml = os.path.join(d, "gtest.xml")
+    if p.check(os.path.exists(xml), "no gtest XML report"):
+        import xml.etree.ElementTree as ET
+        root = ET.parse(xml).getroot()
+        tests, failures, errors = (int(root.get(k, "0")) for k in ("tests", "failures", "errors"))
+        skipped = int(root.get("skipped", "0")) + int(root.get("disabled", "0"))
+        print(f"gtest report: {tests} tests, {failures} failures, {errors} errors, {skipped} skipped or disabled")
+        p.check(tests > 0, "no test ran")
+        p.check(failures == 0 and errors == 0, f"{failures} failures, {errors} errors")
+        p.check(skipped == 0, f"{skipped} tests skipped or disabled (vcan must be there: never skipped)")
+    finish(p, "hil.socketcan_vcan")
+
+
+# ---------------------------------------------------------------- two_process
+
+def check_two_process(out, bin_dir):
+    import subprocess
+    import join_logs
+
+    d = os.path.join(out, "two_process")
+    need_files(d, ["fw.exit", "fw.json", "fw.csv", "truth.csv", "fw.txt", "serve.txt"])
+    show_job(d)
+    print("--- winchctl")
+    print("\n".join(line for line in read_text(os.path.join(d, "fw.txt")).splitlines()
+                    if line.startswith("state") or "load" in line))
+    print("--- winchsim serve")
+    print(read_text(os.path.join(d, "serve.txt")).rstrip())
+
+    # The bound: the same firmware against the same simulated rig in one
+    # process (VirtualBus, virtual clock) at the same rate, made here so that
+    # it follows the code.
+    sim_json, sim_csv = os.path.join(d, "sim.json"), os.path.join(d, "sim.csv")
+    subprocess.run([os.path.join(bin_dir, "winchctl"), "--config", "config/paper.yaml", "--gains",
+                    "config/gains/tuned.yaml", "--sim", "--rate", f"{RATE_HZ:g}", "--scenario", "paper-smooth",
+                    "--duration", "8", "--metrics", sim_json, "--log", sim_csv],
+                   cwd=SRC, check=True, stdout=subprocess.DEVNULL)
+
+    p = Problems()
+    code = int(read_text(os.path.join(d, "fw.exit")))
+    fw = json.load(open(os.path.join(d, "fw.json")))
+    p.check(code == 0, f"winchctl exit {code}")
+    p.check(fw["final_state"] == "STOPPED", f"final state {fw['final_state']} ({fw['fault']})")
+    p.check(fw["fault"] == "none", f"fault {fw['fault']}")
+
+    # The log: a row for every period, none dropped.
+    rows = read_csv(os.path.join(d, "fw.csv"))
+    ks = [int(r["k"]) for r in rows]
+    p.check(ks == list(range(len(ks))), "the firmware log has gaps in k")
+    p.check(fw["log"]["rows_dropped"] == 0, f"{fw['log']['rows_dropped']} log rows dropped")
+    p.check(len(rows) == fw["periods"], f"log has {len(rows)} rows for {fw['periods']} periods")
+    p.check(any(r["state"] == "TRACKING" for r in rows), "never TRACKING (the drives were never all armed)")
+
+    # Tracking error: truth joined on CLOCK_MONOTONIC vs the in-process run.
+    hil_json = os.path.join(d, "hil_errors.json")
+    if os.path.exists(hil_json):
+        os.remove(hil_json)
+    join_logs.main([os.path.join(d, "fw.csv"), os.path.join(d, "truth.csv"), "--out", os.path.join(d, "joined.csv"),
+                    "--settle", str(SETTLE_S), "--json", hil_json])
+    hil = json.load(open(hil_json)) if os.path.exists(hil_json) else None
+    p.check(hil is not None, "join_logs.py failed (see above)")
+    sim_rows = read_csv(sim_csv)
+    cols = {c: join_logs.np.array([float(r[c]) for r in sim_rows])
+            for c in ("t_s", "x_m", "y_m", "z_m", "xd_m", "yd_m", "zd_m")}
+    sim = join_logs.errors(cols, [r["state"] for r in sim_rows], SETTLE_S)
+    print(f"sim (winchctl --sim, same rate): rms x {sim['rms_x_mm']:.3f} y {sim['rms_y_mm']:.3f} "
+          f"z {sim['rms_z_mm']:.3f} mm")
+    if hil:
+        print(f"hil (two processes on vcan):     rms x {hil['rms_x_mm']:.3f} y {hil['rms_y_mm']:.3f} "
+              f"z {hil['rms_z_mm']:.3f} mm")
+        for a in "xyz":
+            p.check(hil[f"rms_{a}_mm"] <= 2.0 * sim[f"rms_{a}_mm"],
+                    f"rms {a} error {hil[f'rms_{a}_mm']:.3f} mm > 2 x {sim[f'rms_{a}_mm']:.3f} mm (winchctl --sim)")
+    rt = fw["rx_to_tx_us"]
+    print(f"receive-to-send latency (kernel vcan sockets): p50 {rt['p50']:.1f} p99 {rt['p99']:.1f} "
+          f"max {rt['max']:.1f} us over {rt['samples']} periods; "
+          f"wake-up latency p99 {fw['wakeup_latency_us']['p99']:.0f} us")
+    finish(p, "hil.two_process_vcan")
+
+
+# --------------------------------------------------------------------- faults
+
+def rig_config():
+    cfg = yaml.safe_load(open(os.path.join(SRC, "config", "paper.yaml")))
+    rig, safety, sim = cfg["rig"], cfg["safety"], cfg["sim"]
+    winches = rig["winches"]
+    brakes = [bool(w.get("brake", False)) for w in winches] if isinstance(winches, list) else \
+        [bool(winches.get("brake", False))] * 4
+    return {
+        "pulleys_m": [tuple(float(v) for v in a) for a in rig["pulleys_m"]],
+        "mass_kg": float(rig["mass_kg"]),
+        "g_mps2": float(rig["gravity_mps2"]),
+        "all_braked": all(brakes),
+        "floor_z_m": float(sim["floor_z_m"]),
+        "open_loop_hold_s": float(safety["open_loop_hold_s"]),
+        "bridge_cycles": int(safety["encoder_bridge_cycles"]),
+    }
+
+
+def serve_flags(job_dir):
+    """The fault flags vm_jobs.sh gave serve (job.txt: 'serve_args ...')."""
+    for line in read_text(os.path.join(job_dir, "job.txt")).splitlines():
+        if line.startswith("serve_args"):
+            args = line.split()[1:]
+            return dict(zip(args[::2], args[1::2]))
+    return {}
+
+
+def check_fault(out, job):
+    cfg = rig_config()
+    d = os.path.join(out, job)
+    need_files(d, ["job.txt", "fw.exit", "fw.json", "fw.csv", "truth.csv"])
+    show_job(d)
+    flags = serve_flags(d)
+    axis_flag, at_flag = {
+        "fault_silent_node": ("--fault-silent-axis", "--fault-silent-from"),
+        "fault_frozen_encoder": ("--fault-frozen-encoder", "--fault-frozen-at"),
+        "fault_axis_error": ("--fault-error-axis", "--fault-error-at"),
+    }[job]
+    axis, at_s = int(flags[axis_flag]), float(flags[at_flag])
+    p = Problems()
+
+    fw = json.load(open(os.path.join(d, "fw.json")))
+    code = int(read_text(os.path.join(d, "fw.exit")))
+    rows = read_csv(os.path.join(d, "fw.csv"))
+    truth = read_csv(os.path.join(d, "truth.csv"))
+    if not rows or not truth:
+        finish(["empty fw.csv or truth.csv"], job)
+    print(f"winchctl: exit {code}, final state {fw['final_state']}, fault {fw['fault']} (drive {fw['fault_drive']}, "
+          f"detail 0x{fw['fault_detail']:x}), reaction {fw['reaction']}, {fw['fault_reaction_s']:.3f} s to disarmed")
+    mono = [float(r["mono_s"]) for r in rows]
+    t_mono = [float(r["mono_s"]) for r in truth]
+    tz = [float(r["z_m"]) for r in truth]
+    tp = [(float(r["x_m"]), float(r["y_m"]), float(r["z_m"])) for r in truth]
+    tv = [(float(r["vx_mps"]), float(r["vy_mps"]), float(r["vz_mps"])) for r in truth]
+
+    # The log: every period, through the reaction.
+    ks = [int(r["k"]) for r in rows]
+    p.check(ks == list(range(len(ks))), "the firmware log has gaps in k")
+    p.check(fw["log"]["rows_dropped"] == 0, f"{fw['log']['rows_dropped']} log rows dropped")
+    p.check(len(rows) == fw["periods"], f"log has {len(rows)} rows for {fw['periods']} periods")
+
+    # The injection instant: the first rig step at rig time >= at_s.
+    inj = next((i for i, t in enumerate(t_mono) if t - t_mono[0] >= at_s), None)
+    if inj is None:
+        finish(p + [f"the truth log ends {t_mono[-1] - t_mono[0]:.3f} s into rig time, before the injection at {at_s} s"],
+               job)
+    inj_mono = t_mono[inj]
+    w = fw["wakeup_latency_us"]
+    print(f"firmware wake-up latency p99 {w['p99']:.0f} us, max {w['max']:.0f} us; {fw['overruns']} overruns")
+    if mono[-1] < inj_mono:
+        finish(p + [f"the firmware's run ended at rig {mono[-1] - t_mono[0]:.3f} s in {rows[-1]['state']} "
+                    f"({rows[-1]['fault']}), before the injection at rig {at_s} s"], job)
+    before = [r for r, m in zip(rows, mono) if m <= inj_mono]
+    tracking_at = [m - t_mono[0] for r, m in zip(rows, mono) if r["state"] == "TRACKING"]
+    p.check(before and before[-1]["state"] == "TRACKING",
+            f"the injection (rig {at_s} s) fell in {before[-1]['state'] if before else 'no period'}, not TRACKING "
+            f"(TRACKING from rig {tracking_at[0] if tracking_at else float('nan'):.3f} s)")
+    t_traj = float(before[-1]["t_s"]) if before else math.nan
+
+    # Detection: the first row with a fault.
+    i_det = next((i for i, r in enumerate(rows) if r["fault"] != "none"), None)
+    if i_det is None:
+        finish(p + ["no fault detected (the firmware log never shows one)"], job)
+    det_mono = mono[i_det]
+    detect_s = det_mono - inj_mono
+    lo, hi = BOUNDS[job]
+    p.check(lo <= detect_s <= hi, f"detected {detect_s:.3f} s after the injection, outside [{lo}, {hi}] s")
+    p.check(i_det > 0 and rows[i_det - 1]["state"] == "TRACKING",
+            f"the fault arose in {rows[i_det - 1]['state'] if i_det else 'BOOT'}, not TRACKING")
+
+    # Code, drive, detail (docs/safety.md; as tests/faults/test_fault_campaign.cpp).
+    f, drive, detail = fw["fault"], fw["fault_drive"], fw["fault_detail"]
+    p.check(rows[i_det]["fault"] == f, f"log fault {rows[i_det]['fault']} vs metrics {f}")
+    if job == "fault_silent_node":
+        p.check(f == "encoder_stale" and drive == axis and detail == 0,
+                f"fault {f} drive {drive} detail 0x{detail:x}, expected encoder_stale of drive {axis}")
+    elif job == "fault_frozen_encoder":
+        # The campaign accepts either: the lengths stop meeting in a point
+        # (fk_residual), or the frozen cable reads as paying out at its floor
+        # tension while they do (slack_cable, naming that drive).
+        p.check((f == "fk_residual" and drive == -1) or (f == "slack_cable" and drive == axis),
+                f"fault {f} drive {drive}, expected fk_residual, or slack_cable of drive {axis}")
+    else:
+        p.check(f == "drive_error" and drive == axis and detail == DRV_FAULT,
+                f"fault {f} drive {drive} detail 0x{detail:x}, expected drive_error of drive {axis} with "
+                f"0x{DRV_FAULT:x} (DRV_FAULT)")
+
+    # Reaction: untrusted feedback; on a rig without brakes, hold the weight open loop, then disarm.
+    want = "disarm_on_brakes" if cfg["all_braked"] else "hold_open_loop_then_disarm"
+    p.check(fw["reaction"] == want, f"reaction {fw['reaction']}, expected {want}")
+    p.check(fw["final_state"] == "FAULT", f"final state {fw['final_state']}")
+    p.check(code == 1, f"winchctl exit {code}, expected 1 (ended in FAULT)")
+    hold_s, dt = cfg["open_loop_hold_s"], 1.0 / RATE_HZ
+    after = rows[i_det:]
+    states = [r["state"] for r in after]
+    p.check(states[-1] == "FAULT" and all(s == "FAULT_OPEN_LOOP" for s in states[:-1]) and len(states) > 1,
+            "after the fault the log is not FAULT_OPEN_LOOP rows then the FAULT row: "
+            + ",".join(sorted(set(states))))
+    dis_mono = mono[-1]  # the row whose period sent the Estops
+    p.check(hold_s - 0.5 * dt <= fw["fault_reaction_s"] <= hold_s + 0.05,
+            f"{fw['fault_reaction_s']:.3f} s from detection to disarm, expected open_loop_hold_s = {hold_s} s")
+    p.check(abs((dis_mono - det_mono) - fw["fault_reaction_s"]) <= 1.5 * dt,
+            f"the log's FAULT_OPEN_LOOP rows span {dis_mono - det_mono:.3f} s, the metrics "
+            f"{fw['fault_reaction_s']:.3f} s: periods missing after the fault")
+    T = [[float(r[f"T{i}_N"]) for i in range(1, 5)] for r in after]
+    held = T[0]
+    p.check(all(t == held for t in T[:-1]), "the tensions are not held constant through FAULT_OPEN_LOOP")
+    p.check(all(t == 0.0 for t in T[-1]), f"the FAULT row commands {T[-1]} N, not 0 (disarmed)")
+    # The weight at the last trusted position (the last fault-free row's estimate).
+    pe = tuple(float(rows[i_det - 1][c]) for c in ("xe_m", "ye_m", "ze_m"))
+    force = [0.0, 0.0, 0.0]
+    for a, t in zip(cfg["pulleys_m"], held):
+        u = [a[k] - pe[k] for k in range(3)]
+        n = math.sqrt(sum(x * x for x in u))
+        for k in range(3):
+            force[k] += t * u[k] / n
+    mg = cfg["mass_kg"] * cfg["g_mps2"]
+    ferr = math.sqrt(force[0] ** 2 + force[1] ** 2 + (force[2] - mg) ** 2)
+    p.check(ferr <= 0.02 * mg, f"the held tensions {held} N give {force} N at {pe}, not the weight {mg} N "
+            f"(off by {ferr:.3f} N)")
+
+    # The grab (truth log): travel from detection to disarm, the floor, the fall.
+    i0 = next((i for i, t in enumerate(t_mono) if t >= det_mono), len(t_mono) - 1)
+    i1 = next((i for i, t in enumerate(t_mono) if t > dis_mono), len(t_mono))
+    p0, v0 = tp[i0], tv[i0]
+    travel = max((math.dist(q, p0) for q in tp[i0:i1]), default=0.0)
+    speed = math.sqrt(sum(v * v for v in v0))
+    hold_T = dis_mono - det_mono
+    # A drive that is disarmed (the axis error: the rig disarms it at the
+    # injection) no longer carries its share: at most its held tension
+    # accelerates the grab.
+    lost_N = held[axis] if job == "fault_axis_error" else 0.0
+    accel = (lost_N + DISTURBANCE_MAX_N) / cfg["mass_kg"]
+    bound = speed * hold_T + 0.5 * accel * hold_T ** 2 + 0.05
+    p.check(travel <= bound, f"the grab travelled {travel:.3f} m between detection and disarm, more than the coasting "
+            f"bound {bound:.3f} m (|v| {speed:.2f} m/s for {hold_T:.3f} s, {lost_N:.2f} N lost, "
+            f"{DISTURBANCE_MAX_N:.2f} N disturbance)")
+    floor = cfg["floor_z_m"]
+    z_before = min(tz[:i1])
+    z_reaction = min(tz[inj:i1], default=math.nan)
+    p.check(z_before > floor, f"the grab reached the floor (z {z_before:.4f} m <= {floor} m) before the disarm")
+    # After the disarm, without brakes, the grab comes down (docs/safety.md).
+    tail = [z for t, z in zip(t_mono, tz) if t > dis_mono]
+    t_floor = next((t - dis_mono for t, z in zip(t_mono, tz) if t > dis_mono and z <= floor + 0.005), None)
+    if cfg["all_braked"]:
+        p.check(tail and min(tail) > floor, "braked, yet the grab reached the floor after the disarm")
+    else:
+        p.check(t_floor is not None, f"the grab did not come down after the disarm (truth log to "
+                f"{t_mono[-1] - dis_mono:.2f} s after it, lowest z {min(tail, default=float('nan')):.3f} m)")
+        p.check(tail and abs(tail[-1] - floor) <= 0.005, f"the grab ends at z {tail[-1] if tail else float('nan'):.4f}"
+                f" m, not on the floor")
+
+    t_floor_txt = "-" if t_floor is None else f"{t_floor:.2f} s"
+    print(f"injected at rig {at_s:.3f} s = trajectory {t_traj:.3f} s, grab at "
+          f"({tp[inj][0]:.2f}, {tp[inj][1]:.2f}, {tp[inj][2]:.2f}) m moving {math.sqrt(sum(v * v for v in tv[inj])):.2f} m/s")
+    print(f"held tensions {', '.join(f'{t:.2f}' for t in held)} N (weight off by {ferr:.3f} N); "
+          f"{len(after) - 1} FAULT_OPEN_LOOP rows; log {len(rows)} rows = {fw['periods']} periods, "
+          f"{fw['log']['rows_dropped']} dropped")
+    print("| case | fault (drive, detail) | detected after | reaction | detection to disarm | travel to disarm "
+          "(bound) | lowest z injection to disarm (floor margin) | after the disarm | log |")
+    print(f"| {job} | {f} ({drive}, 0x{detail:x}) | {1e3 * detect_s:.0f} ms (bound {1e3 * hi:.0f} ms) | "
+          f"{fw['reaction']} | {fw['fault_reaction_s']:.3f} s | {1e3 * travel:.0f} mm ({1e3 * bound:.0f} mm) | "
+          f"{z_reaction:.3f} m ({1e3 * (z_reaction - floor):.0f} mm) | on the floor after {t_floor_txt} | "
+          f"{len(rows)} rows for {fw['periods']} periods, k {'contiguous' if ks == list(range(len(ks))) else 'GAPS'}, "
+          f"{fw['log']['rows_dropped']} dropped, {len(after) - 1} after the fault |")
+    summary = {"job": job, "fault": f, "drive": drive, "detail": detail, "detect_s": detect_s, "reaction": fw["reaction"],
+               "fault_reaction_s": fw["fault_reaction_s"], "travel_m": travel, "travel_bound_m": bound,
+               "min_z_m": z_reaction, "floor_after_s": t_floor, "t_traj_s": t_traj, "speed_mps": speed,
+               "rows": len(rows), "problems": list(p)}
+    with open(os.path.join(d, "check.json"), "w") as fh:
+        json.dump(summary, fh, indent=2)
+    finish(p, job)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("job", choices=["socketcan", "two_process", "fault_silent_node", "fault_frozen_encoder",
+                                    "fault_axis_error"])
+    ap.add_argument("out_dir")
+    ap.add_argument("--bin", help="build's bin directory (two_process: winchctl --sim for the bound)")
+    a = ap.parse_args()
+    out = os.path.abspath(a.out_dir)
+    os.chdir(SRC)
+    if a.job == "socketcan":
+        check_socketcan(out)
+    elif a.job == "two_process":
+        if not a.bin:
+            ap.error("two_process needs --bin")
+        check_two_process(out, os.path.abspath(a.bin))
+    else:
+        check_fault(out, a.job)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,188 @@
+#!/bin/sh
+# The HIL jobs, one after the other, on vcan: run by tests/hil/vm_session.sh
+# inside one tools/vcan-vm boot (or natively where the kernel has vcan). Each
+# job writes its outputs, exit codes and timing into OUT_DIR/<job>/; nothing
+# is judged here (tests/hil/check_hil.py does that on the host, one CTest per
+# behaviour), and a failing or hanging job (killed by `timeout`) does not stop
+# the others. Files go to a scratch directory (tmpfs in the VM) and are copied
+# to OUT_DIR when the last job has ended: a line at a time to the VM's 9p
+# share is slow under TCG and would stall the rig's loop.
+#
+# Jobs (the JOBS argument, a space-separated list; default all, in this order):
+#   two_process           winchsim serve + winchctl --can, paper-smooth, 8 s of tracking
+#   fault_silent_node     drive 2 falls silent while TRACKING (scenario hold: the grab at rest)
+#   fault_frozen_encoder  drive 0's encoder estimate freezes while TRACKING paper-smooth
+#   fault_axis_error      drive 1 reports DRV_FAULT (and disarms itself) while TRACKING paper-smooth
+#   socketcan             the SocketCanBus gtest binary against the kernel's CAN stack (vcan0, vcan1)
+#
+# A two-process job starts winchctl first and the rig once the firmware's
+# loop runs (BOOT waits up to 3 s for the heartbeats), so that the rig's
+# clock, which times the faults, starts a fixed ~1.3 s before TRACKING
+# whatever the process start costs under TCG. After winchctl exits the rig
+# runs AFTER_CS longer (a fault's disarm is followed by the grab's fall, in the
+# truth log) while the next job starts on the other interface pair
+# (CDPR_HIL_PAIRS: "vcan0,vcan1 vcan2,vcan3" in the VM); with a single pair
+# nothing overlaps; the gtest binary runs last, next to the last rig's after
+# window. Nothing else runs next to a firmware: starting the next job while
+# the previous one was still tracking or landing saved about 4 s but made
+# firmware wake-ups 45-85 ms late, and a drive's 50 ms watchdog expired
+# (drive_error, arming_timeout) in 3 of 17 sessions; the gtest binary next to
+# a starting job took 4 s instead of 0.8 s with the same effect.
+#
+# Usage: vm_jobs.sh BIN_DIR GTEST_BINARY OUT_DIR [JOBS]   (cwd: the source tree)
+# Env:   CDPR_HIL_PAIRS  interface pairs to alternate between (default "vcan0,vcan1")
+set -u
+bin=$1
+gtest=$2
+out=$3
+jobs=${4:-"two_process fault_silent_node fault_frozen_encoder fault_axis_error socketcan"}
+pairs=${CDPR_HIL_PAIRS:-vcan0,vcan1}
+rate=100 # under TCG the firmware runs at 100 Hz (tools/vcan-vm.md)
+
+# Fault injection, rig time (s since serve's first step): TRACKING begins
+# at about 1.3 s of rig time, so 2.0 s is about 0.7 s into the trajectory
+# (paper-smooth: the grab climbing at about 0.6 m/s towards (3, 2, 1.5) m).
+# check_hil.py asserts that the injection fell inside TRACKING.
+fault_at_s=2.0
+fault_tracking_s=5 # tracking time asked for; the fault ends the run well before
+fault_after_cs=80 # 0.8 s: the grab is on the floor 0.3-0.6 s after the disarm
+
+# Builtins only where it is cheap (every fork+exec costs milliseconds under TCG).
+now_cs() { # uptime in centiseconds
+  read -r up _ </proc/uptime
+  echo "${up%.*}${up#*.}"
+}
+stamp() { # stamp FILE WORD: "WORD <uptime s> <cpu jiffies: user nice system idle iowait irq softirq>"
+  read -r up _ </proc/uptime
+  read -r _ cu cn cs ci cw cq cx _ </proc/stat
+  echo "$2 $up $cu $cn $cs $ci $cw $cq $cx" >>"$1"
+}
+
+scratch=$(mktemp -d)
+n_pairs=0
+for p in $pairs; do n_pairs=$((n_pairs + 1)); done
+pair_index=0
+# next_pair: ifaces = the next interface pair, round robin (no subshell: it counts)
+next_pair() {
+  i=0
+  for p in $pairs; do
+    if [ $i -eq $((pair_index % n_pairs)) ]; then ifaces=$p; fi
+    i=$((i + 1))
+  done
+  pair_index=$((pair_index + 1))
+}
+
+# save NAME: the job's files go to OUT_DIR/NAME when the last job has ended.
+# Guest I/O through 9p costs the emulated CPUs: copies in the background
+# coincided with a starting job's firmware waking 50-70 ms late (a drive's
+# watchdog is 50 ms) and failing to arm.
+saved=""
+save() { saved="$saved $1"; }
+copy_saved() {
+  for n in $saved; do
+    read -r t0 _ </proc/uptime
+    cp "$scratch/$n"/* "$out/$n"/
+    read -r t1 _ </proc/uptime
+    echo "copy $n $t0 $t1" >>"$out/copies.txt"
+  done
+}
+
+# The previous job: its firmware has ended, its rig runs until AFTER_CS past
+# that.
+prev=""
+finish_prev() {
+  [ -n "$prev" ] || return 0
+  read -r end_cs <"$scratch/$prev/fw.end_cs"
+  left=$((end_cs + prev_after_cs - $(now_cs)))
+  [ $left -le 0 ] || sleep "$(printf '%d.%02d' $((left / 100)) $((left % 100)))"
+  kill -TERM "$prev_serve" 2>/dev/null
+  wait "$prev_serve"
+  echo $? >"$scratch/$prev/serve.exit"
+  stamp "$scratch/$prev/times.txt" end
+  save "$prev"
+  echo "job $prev done"
+  prev=""
+}
+
+# run_pair NAME SCENARIO TRACKING_S AFTER_CS [serve fault flags...]
+# Returns when winchctl has ended; its rig runs on (finish_prev).
+run_pair() {
+  name=$1 scenario=$2 duration=$3 after_cs=$4
+  shift 4
+  next_pair
+  # A single pair: the previous rig must be gone before this one starts.
+  [ "$n_pairs" -gt 1 ] || finish_prev
+  w=$scratch/$name
+  mkdir -p "$w" "$out/$name"
+  {
+    echo "ifaces $ifaces"
+    echo "scenario $scenario"
+    echo "tracking_s $duration"
+    echo "serve_args $*"
+  } >"$w/job.txt"
+  stamp "$w/times.txt" start
+  (
+    timeout -k 5 120 "$bin/winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --can "$ifaces" \
+      --rate $rate --scenario "$scenario" --duration "$duration" --metrics "$w/fw.json" --log "$w/fw.csv" \
+      >"$w/fw.txt" 2>&1
+    rc=$?
+    now_cs >"$w/fw.end_cs"
+    stamp "$w/times.txt" firmware_end
+    echo $rc >"$w/fw.exit"
+  ) &
+  fw=$!
+  # winchctl's stdout is a file, so fully buffered: its first bytes appear
+  # when the console thread flushes "state BOOT" (the loop runs).
+  i=0
+  while [ ! -s "$w/fw.txt" ] && [ ! -e "$w/fw.exit" ] && [ $i -lt 100 ]; do
+    sleep 0.1
+    i=$((i + 1))
+  done
+  stamp "$w/times.txt" firmware_boot
+  timeout -k 5 120 "$bin/winchsim" serve --config config/paper.yaml --can "$ifaces" --duration 60 \
+    --truth-log "$w/truth.csv" "$@" >"$w/serve.txt" 2>&1 &
+  serve=$!
+  finish_prev
+  wait "$fw"
+  prev=$name prev_serve=$serve prev_after_cs=$after_cs prev_ifaces=$ifaces
+}
+
+for job in $jobs; do
+  case $job in
+    socketcan)
+      # On vcan0/vcan1: a rig there would disturb it; one finishing on the
+      # other pair (after its firmware ended) may go on meanwhile.
+      [ -z "$prev" ] || [ "$prev_ifaces" != vcan0,vcan1 ] || finish_prev
+      w=$scratch/socketcan
+      mkdir -p "$w" "$out/socketcan"
+      stamp "$w/times.txt" start
+      timeout -k 5 120 "$gtest" --gtest_output="xml:$w/gtest.xml" >"$w/gtest.txt" 2>&1
+      echo $? >"$w/gtest.exit"
+      stamp "$w/times.txt" end
+      save socketcan
+      echo "job socketcan done"
+      ;;
+    two_process) run_pair two_process paper-smooth 8 50 ;;
+    fault_silent_node)
+      run_pair fault_silent_node hold $fault_tracking_s $fault_after_cs \
+        --fault-silent-axis 2 --fault-silent-from $fault_at_s
+      ;;
+    fault_frozen_encoder)
+      run_pair fault_frozen_encoder paper-smooth $fault_tracking_s $fault_after_cs \
+        --fault-frozen-encoder 0 --fault-frozen-at $fault_at_s
+      ;;
+    fault_axis_error)
+      run_pair fault_axis_error paper-smooth $fault_tracking_s $fault_after_cs \
+        --fault-error-axis 1 --fault-error-at $fault_at_s
+      ;;
+    *) echo "vm_jobs.sh: unknown job $job" >&2 ;;
+  esac
+done
+finish_prev
+read -r jobs_end _ </proc/uptime
+copy_saved
+rm -rf "$scratch"
+read -r up _ </proc/uptime
+echo "jobs_end $jobs_end copied $up" >"$out/session.done"
+echo "jobs done at $jobs_end s, outputs copied at $up s (uptime)"
+exit 0

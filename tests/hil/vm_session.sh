@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# HIL session (CTest hil.vm_session, the setup of fixture hil_vm): boots
+# tools/vcan-vm ONCE and runs every vcan job inside it, in sequence
+# (tests/hil/vm_jobs.sh: the SocketCanBus gtest binary, the two-process
+# tracking run, the two-process fault runs), each job's outputs and exit
+# codes under OUT_DIR/<job>/. Where this kernel has vcan (vcan0 and vcan1
+# exist and AF_CAN sockets open) the jobs run natively, without the VM.
+#
+# It judges nothing: a failing job is its check's to report
+# (tests/hil/check_hil.py, one CTest per behaviour, FIXTURES_REQUIRED hil_vm).
+# It fails only when the session itself did not complete (VM or setup
+# failure, timeout): then OUT_DIR/session.done is missing and every check
+# says so.
+#
+# Usage: vm_session.sh BIN_DIR GTEST_BINARY OUT_DIR [JOB...]   (default: all jobs)
+set -uo pipefail
+bin=$(cd "$1" && pwd -P)
+gtest=$2
+out=$3
+shift 3
+jobs="$*"
+src=$(cd "$(dirname "$0")/../.." && pwd -P)
+
+mkdir -p "$out"
+out=$(cd "$out" && pwd -P)
+rm -rf "${out:?}"/* # no stale outputs: a check reads only this session's
+cd "$src"
+
+ip_has() { ip link show "$1" >/dev/null 2>&1; }
+runner=()
+if /usr/bin/python3 -c 'import socket; socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)' 2>/dev/null \
+   && ip_has vcan0 && ip_has vcan1; then
+  where="natively (this kernel has vcan)"
+  CDPR_HIL_PAIRS="vcan0,vcan1"
+  if ip_has vcan2 && ip_has vcan3; then CDPR_HIL_PAIRS="vcan0,vcan1 vcan2,vcan3"; fi
+else
+  where="in tools/vcan-vm (this kernel has no CAN)"
+  # Two interface pairs: a job starts on one while the previous job's rig
+  # finishes on the other (vm_jobs.sh).
+  CDPR_HIL_PAIRS="vcan0,vcan1 vcan2,vcan3"
+  shares=(--share "$out" --share "$bin")
+  gdir=$(cd "$(dirname "$gtest")" && pwd -P)
+  [ "$gdir" = "$bin" ] || shares+=(--share "$gdir")
+  runner=(tools/vcan-vm --timeout 600 --ifaces vcan0,vcan1,vcan2,vcan3 "${shares[@]}" --)
+fi
+export CDPR_HIL_PAIRS
+echo "hil session: ${jobs:-all jobs} $where, interface pairs $CDPR_HIL_PAIRS; outputs in $out"
+t0=$(date +%s.%N)
+"${runner[@]}" /bin/sh tests/hil/vm_jobs.sh "$bin" "$gtest" "$out" "$jobs"
+rc=$?
+t1=$(date +%s.%N)
+awk -v a="$t0" -v b="$t1" -v rc="$rc" 'BEGIN { printf "hil session: %.1f s, exit %d\n", b - a, rc }'
+echo "$rc" >"$out/session.exit"
+
+# A line per job (the checks judge).
+for d in "$out"/*/; do
+  [ -d "$d" ] || continue
+  job=$(basename "$d")
+  line="$job:"
+  for f in "$d"/*.exit; do [ -e "$f" ] && line+=" $(basename "$f" .exit) exit $(cat "$f")"; done
+  if [ -f "$d/fw.json" ]; then
+    line+=" ($(/usr/bin/python3 -c 'import json,sys; j=json.load(open(sys.argv[1])); print(j["final_state"], j["fault"])' "$d/fw.json"))"
+  fi
+  echo "  $line"
+done
+if [ ! -f "$out/session.done" ]; then
+  echo "FAILED: the session did not complete (exit $rc: 124 timeout, 125 VM or setup failure; see above)"
+  exit 1
+fi
+exit 0
