@@ -179,14 +179,13 @@ if(CDPR_LOG2ASC AND CDPR_DEBIAN_PYTHON AND TARGET winchctl)
   set_tests_properties(tools.candump_log2asc PROPERTIES LABELS "tools" TIMEOUT 120)
 endif()
 
-# HIL: winchctl's candump logs on vcan0/vcan1 next to can-utils (in the qemu
-# VM where the kernel has no CAN): canplayer replays a --sim recording frame
-# for frame, and a --can recording is what candump saw on the wire.
-add_test(NAME hil.candump_canplayer
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hil/candump_canplayer.sh ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/candump_canplayer)
-# Label `slow` (tools/test.sh --slow) until its drive-frame check is settled:
-# since runs end with a landing, about 2 000 frames the wire capture has (of
-# 24 000) are missing from the firmware's recording during arming and
-# pretension while the socket reports no overflow. Commands, canplayer's
-# replay and --replay pass. docs/testing.md.
-set_tests_properties(hil.candump_canplayer PROPERTIES LABELS "slow" TIMEOUT 900 RUN_SERIAL TRUE)
+# HIL: winchctl's candump logs on vcan0/vcan1 next to can-utils: canplayer
+# replays a --sim recording frame for frame, a --can recording is what candump
+# saw on the wire (matched by content and time), and --replay of it has the
+# firmware's FK. The vcan part is the `candump` job of hil.vm_session (the one
+# VM boot); this check judges its files (tests/hil/candump_canplayer.sh).
+if(CDPR_DEBIAN_PYTHON AND TARGET winchctl AND TARGET winchsim)
+  add_test(NAME hil.candump_canplayer
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hil/candump_canplayer.sh check ${CMAKE_BINARY_DIR}/bin ${CDPR_HIL_OUT}/candump)
+  set_tests_properties(hil.candump_canplayer PROPERTIES LABELS "hil" TIMEOUT 300 FIXTURES_REQUIRED hil_vm)
+endif()

@@ -12,16 +12,26 @@
 #  3. `winchctl --replay` of that recording (--can vcan0,vcan1) homes and,
 #     through PRETENSION (when the run got there), has the firmware's FK
 #     estimate.
-# Usage: candump_canplayer.sh BIN_DIR OUT_DIR
+# Usage: candump_canplayer.sh [run|vm|check] BIN_DIR OUT_DIR
+#   run (default): all of it, in a boot of tools/vcan-vm of its own where the
+#        kernel has no CAN;
+#   vm:    only what needs vcan (steps 1 and 2), on this machine's vcan0 and
+#          vcan1: the `candump` job of tests/hil/vm_jobs.sh, inside the one
+#          boot of hil.vm_session;
+#   check: only the judging (step 3 and the comparisons) of OUT_DIR's files:
+#          CTest hil.candump_canplayer (fixture hil_vm).
 set -euo pipefail
+mode=run
+case "${1:-}" in run | vm | check) mode=$1; shift ;; esac
 bin=$1
 out=$2
 src=$(cd "$(dirname "$0")/../.." && pwd)
 rate=100
 mkdir -p "$out"
-rm -f "$out"/*.log "$out"/*.csv "$out"/*.txt "$out"/*.json "$out"/*.exit
 cd "$src"
 
+if [ "$mode" != check ]; then
+rm -f "$out"/*.log "$out"/*.csv "$out"/*.txt "$out"/*.json "$out"/*.exit
 "$bin/winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --sim --duration 0.2 \
   --candump "$out/sim_full.log" > "$out/sim.txt"
 head -3000 "$out/sim_full.log" > "$out/sim.log"
@@ -29,8 +39,8 @@ printf '%s\n' '(0000000005.000000) A 049#R8' '(0000000005.000100) B 12345678#' '
   '(0000000005.000300) B 06E#0000C03F' '(0000000005.000400) A 123#R' >> "$out/sim.log"
 
 runner=()
-if ! /usr/bin/python3 -c 'import socket; socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)' 2>/dev/null \
-   || ! ip link show vcan0 >/dev/null 2>&1; then
+if [ "$mode" = run ] && { ! /usr/bin/python3 -c 'import socket; socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)' 2>/dev/null \
+   || ! ip link show vcan0 >/dev/null 2>&1; }; then
   runner=(tools/vcan-vm --timeout 300 --share "$out" --share "$src" --)
 fi
 # candump writes to the guest's tmpfs (a line at a time to the 9p share is
@@ -56,6 +66,15 @@ fi
   wait \$dump
   cp /tmp/wire.log '$out/wire.log'
 "
+[ "$mode" = vm ] && exit 0
+fi  # not check
+if [ -f "$out/candump_job.status" ] && [ "$(cat "$out/candump_job.status")" != 0 ]; then
+  echo "the candump job exited $(cat "$out/candump_job.status") (124: timeout); its output:"
+  tail -20 "$out/candump_job.out" 2>/dev/null || true
+fi
+for f in sim.log played.log wire.log fw.log fw.json fw.csv canplayer.exit; do
+  [ -f "$out/$f" ] || { echo "FAILED: $out/$f is missing (the candump job did not run or did not finish)"; exit 1; }
+done
 "$bin/winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --replay "$out/fw.log" --can vcan0,vcan1 \
   --log "$out/replay.csv" > "$out/replay.txt" 2>&1 && echo 0 > "$out/replay.exit" || echo $? > "$out/replay.exit"
 cat "$out/replay.txt"
@@ -101,42 +120,54 @@ print(f"winchctl --can: final state {fw['final_state']} ({fw['fault']}), {fw['pe
 if fw["candump"]["frames_dropped"] != 0:
     problems.append(f"{fw['candump']['frames_dropped']} frames not recorded")
 host_cmds = {0x02, 0x07, 0x0B, 0x0E, 0x0F, 0x16, 0x18}  # host -> drive commands (docs/can_protocol.md)
-def split(seq):
-    cmd = lambda f: int(f.split("#")[0], 16) & 0x1F
-    return ([f for _, f in seq if cmd(f) in host_cmds], [f for _, f in seq if cmd(f) not in host_cmds])
 rec = frames(f"{out}/fw.log")
 wire = frames(f"{out}/wire.log")
+def split_t(seq):
+    cmd = lambda f: int(f.split("#")[0], 16) & 0x1F
+    return ([x for x in seq if cmd(x[1]) in host_cmds], [x for x in seq if cmd(x[1]) not in host_cmds])
 for iface in ("vcan0", "vcan1"):
-    rc, rd = split(rec.get(iface, []))
-    wc, wd = split(wire.get(iface, []))
+    rc_t, rd_t = split_t(rec.get(iface, []))
+    wc_t, wd_t = split_t(wire.get(iface, []))
+    rc, wc = [f for _, f in rc_t], [f for _, f in wc_t]
     # The wire goes on (the rig) before and after the firmware's run: the
     # recording is one stretch of it, less the frames the firmware's socket
     # lost before the loop read them (its rx_overflow: under TCG a late
     # period lets the receive queue fill).
     lost = next(b["rx_overflow"] for b in fw["buses"] if b["name"] == iface)
-    # The recording must be a subsequence of the wire: match each recorded
-    # frame to the earliest equal wire frame after the previous match. Greedy
-    # earliest matching leaves the fewest wire frames unmatched between the
-    # first and last match (a rig at rest repeats identical frames, which an
-    # alignment by similarity may pair with later copies, inventing gaps).
-    j, first, gaps, subseq = 0, None, 0, True
-    for f in rd:
-        k = j
-        while k < len(wd) and wd[k] != f:
+    # The recording stamps frames on CLOCK_MONOTONIC, candump on the wall
+    # clock, both from the kernel's receive timestamp: the firmware's
+    # commands are the same sequence in both (checked below), and the median
+    # of their time differences maps the recording onto the wire's clock.
+    # A rig at rest repeats identical frames, so a drive frame is matched by
+    # content AND time (the nearest unused equal frame within 2 ms), never
+    # by content alone: matching the recording's first frames (the rig at
+    # rest) to identical frames from before the firmware had started
+    # invented a gap of ~2 000 frames at the start.
+    offs = sorted(w[0] - r[0] for r, w in zip(rc_t, wc_t))
+    off = offs[len(offs) // 2] if offs else 0.0
+    wire_t = [t for t, _ in wd_t]
+    used = [False] * len(wd_t)
+    unmatched = 0
+    for t, f in rd_t:
+        tm = t + off
+        k = bisect.bisect_left(wire_t, tm - 0.002)
+        best = None
+        while k < len(wd_t) and wire_t[k] <= tm + 0.002:
+            if not used[k] and wd_t[k][1] == f and (best is None or abs(wire_t[k] - tm) < abs(wire_t[best] - tm)):
+                best = k
             k += 1
-        if k == len(wd):
-            subseq = False
-            break
-        if first is None:
-            first = k
+        if best is None:
+            unmatched += 1
         else:
-            gaps += k - j
-        j = k + 1
+            used[best] = True
+    first = rd_t[0][0] + off if rd_t else 0.0
+    last = rd_t[-1][0] + off if rd_t else 0.0
+    gaps = sum(1 for k, (t, _) in enumerate(wd_t) if first <= t <= last and not used[k])
     ok_c = rc == wc
-    ok_d = bool(rd) and subseq and gaps <= lost
+    ok_d = bool(rd_t) and unmatched == 0 and gaps <= lost
     print(f"--candump {iface}: {len(rc)} commands ({'same as' if ok_c else 'NOT'} the wire's {len(wc)}), "
-          f"{len(rd)} drive frames ({'a stretch of' if ok_d else 'NOT in'} the wire's {len(wd)}; "
-          f"{gaps} missing inside, the socket lost {lost})")
+          f"{len(rd_t)} drive frames ({unmatched} not on the wire within 2 ms; the wire's {len(wd_t)} hold "
+          f"{gaps} inside the recording's span that it lacks, the socket lost {lost})")
     if not (ok_c and ok_d) or len(rc) < 8:  # at least the arming commands
         problems.append(f"--candump {iface}: the recording is not what the wire carried")
 

@@ -14,6 +14,7 @@
 #   fault_frozen_encoder  drive 0's encoder estimate freezes while TRACKING paper-smooth
 #   fault_axis_error      drive 1 reports DRV_FAULT (and disarms itself) while TRACKING paper-smooth
 #   socketcan             the SocketCanBus gtest binary against the kernel's CAN stack (vcan0, vcan1)
+#   candump               canplayer / candump next to winchctl's candump logs (tests/hil/candump_canplayer.sh vm)
 #
 # A two-process job starts winchctl first and the rig once the firmware's
 # loop runs (BOOT waits up to 3 s for the heartbeats), so that the rig's
@@ -35,7 +36,7 @@ set -u
 bin=$1
 gtest=$2
 out=$3
-jobs=${4:-"two_process fault_silent_node fault_frozen_encoder fault_axis_error socketcan"}
+jobs=${4:-"two_process fault_silent_node fault_frozen_encoder fault_axis_error socketcan candump"}
 pairs=${CDPR_HIL_PAIRS:-vcan0,vcan1}
 rate=100 # under TCG the firmware runs at 100 Hz (tools/vcan-vm.md)
 
@@ -161,6 +162,17 @@ for job in $jobs; do
       stamp "$w/times.txt" end
       save socketcan
       echo "job socketcan done"
+      ;;
+    candump)
+      # Alone on vcan0/vcan1 (canplayer, two candumps, a rig and a firmware):
+      # tests/hil/candump_canplayer.sh vm; judged by its `check` on the host.
+      finish_prev
+      w=$scratch/candump
+      mkdir -p "$w" "$out/candump"
+      timeout -k 5 240 bash tests/hil/candump_canplayer.sh vm "$bin" "$w" >"$w/candump_job.out" 2>&1
+      echo $? >"$w/candump_job.status"
+      save candump
+      echo "job candump done"
       ;;
     two_process) run_pair two_process paper-smooth 8 50 ;;
     fault_silent_node)
