@@ -38,7 +38,8 @@ else
   # Two interface pairs: a job starts on one while the previous job's rig
   # finishes on the other (vm_jobs.sh).
   CDPR_HIL_PAIRS="vcan0,vcan1 vcan2,vcan3"
-  shares=(--share "$out" --share "$bin")
+  # The source tree too: below /tmp (a CI clone) the VM would not see it.
+  shares=(--share "$out" --share "$bin" --share "$src")
   gdir=$(cd "$(dirname "$gtest")" && pwd -P)
   [ "$gdir" = "$bin" ] || shares+=(--share "$gdir")
   runner=(tools/vcan-vm --timeout 600 --ifaces vcan0,vcan1,vcan2,vcan3 "${shares[@]}" --)
