@@ -147,10 +147,14 @@ EncoderSample Firmware::encoders(std::int64_t now_ns) noexcept {
   for (const WinchDrive& d : drives_) newest_ns = std::max(newest_ns, d.status().last_encoder_ns);
   EncoderSample s;
   double age_sum_s = 0.0;
+  estimate_missing_ = false;
   for (int i = 0; i < kNumCables; ++i) {
     const DriveStatus& st = drives_[static_cast<std::size_t>(i)].status();
     // Behind by more than half an encoder period: its estimate is missing.
     const double behind_s = 1e-9 * static_cast<double>(newest_ns - st.last_encoder_ns);
+    // Behind by a whole period and an encoder period: it missed a period's
+    // estimates, its length is a prediction (check_control).
+    if (behind_s > dt_s_ + config_.can.encoder_period_s) estimate_missing_ = true;
     const bool bridged = settings_.compensate_sample_age && behind_s > 0.5 * config_.can.encoder_period_s;
     s.motor_turns(i) = st.motor_turns + (bridged ? behind_s * st.motor_turns_per_s : 0.0);
     s.motor_turns_per_s(i) = st.motor_turns_per_s;
@@ -343,10 +347,17 @@ bool Firmware::check_control(const CycleTelemetry& tm, Fault f, std::int64_t now
     fail(FirmwareFault::kControl, -1, static_cast<std::uint32_t>(f), now_ns);
     return false;
   }
-  fk_bad_s_ = tm.fk_residual_m > sc.fk_residual_max_m ? fk_bad_s_ + dt_s_ : 0.0;
-  if (fk_bad_s_ >= sc.fk_residual_s) {
-    fail(FirmwareFault::kFkResidual, -1, 0, now_ns);
-    return false;
+  // While a drive's estimate is bridged its length is a prediction, and the
+  // lengths stop meeting because of it: the geometric rules (FK residual,
+  // slack) hold their timers until the bridge ends, at most
+  // encoder_bridge_cycles periods, when encoder_stale names that drive. Run
+  // on, they named another (slack of a cable let out at its floor) or none.
+  if (!estimate_missing_) {
+    fk_bad_s_ = tm.fk_residual_m > sc.fk_residual_max_m ? fk_bad_s_ + dt_s_ : 0.0;
+    if (fk_bad_s_ >= sc.fk_residual_s) {
+      fail(FirmwareFault::kFkResidual, -1, 0, now_ns);
+      return false;
+    }
   }
   // A cable at its floor tension that keeps paying out while the lengths no
   // longer meet in one point is slack: its drum pays out more than the grab
@@ -357,6 +368,7 @@ bool Firmware::check_control(const CycleTelemetry& tm, Fault f, std::int64_t now
     const bool slack = tm.tension_cmd_N(i) <= m.tension_min_N * 1.001 && tm.length_rate_mps(i) > sc.slack_rate_mps &&
                        tm.fk_residual_m > settings_.home_residual_tolerance_m;
     double& t = slack_s_[static_cast<std::size_t>(i)];
+    if (estimate_missing_) continue;
     t = slack ? t + dt_s_ : 0.0;
     if (t >= sc.slack_s) {
       fail(FirmwareFault::kSlackCable, i, 0, now_ns);

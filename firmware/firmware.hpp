@@ -229,6 +229,7 @@ class Firmware {
   std::int64_t unload_since_ns_ = 0;
   double infeasible_s_ = 0.0, fk_bad_s_ = 0.0;
   std::array<double, kNumCables> slack_s_{};
+  bool estimate_missing_ = false;  // a drive's estimate is being bridged (encoders())
   int send_failure_run_ = 0;
   std::uint64_t rx_overflow_start_ = 0;
   bool rx_overflow_started_ = false;

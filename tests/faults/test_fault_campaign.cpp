@@ -62,11 +62,13 @@ struct Case {
 // firmware is told can differ from the hardware's (`told`).
 Case run_case(const std::string& name, const RigConfig& hardware, const RigFaults& rf,
               const FirmwareSideFaults& ff = {}, const RigConfig* told = nullptr, double duration_s = 8.0,
-              const std::string& scenario = "paper-smooth", PlantKind plant = PlantKind::kIdeal) {
+              const std::string& scenario = "paper-smooth", PlantKind plant = PlantKind::kIdeal,
+              double rate_hz = 1000.0) {
   const RigConfig& fw_cfg = told != nullptr ? *told : hardware;
   const Scenario sc = make_scenario(scenario, fw_cfg.model);
   FirmwareSimOptions opt;
   opt.plant = plant;
+  opt.firmware.rate_hz = rate_hz;
   opt.firmware.tracking_duration_s = duration_s;
   opt.settle_s = sc.settle_s;
   opt.faults = rf;
@@ -166,6 +168,27 @@ TEST(FaultCampaign, SilentDriveWithoutBrakesHoldsTheLastTensionsForTheBoundedTim
   // the drives are disarmed: the documented cost of a rig without brakes.
   EXPECT_TRUE(c.r.floor_hit);
   EXPECT_NEAR(c.end_z_m, 0.0, 5e-3);
+  expect_complete_log(c);
+}
+
+// At 100 Hz the encoder bridge lasts 210 ms; while the grab moves, the
+// bridged prediction drifts, and the geometric rules used to fire first,
+// naming another drive (slack_cable) or none (fk_residual). They wait for
+// the bridge now, so the silent drive is the one named.
+TEST(FaultCampaign, SilentDriveAt100HzWhileMovingIsNamedAsStaleNotAsAnotherCablesSlack) {
+  RigFaults f;
+  f.silent_axis = 2;
+  f.silent_from_s = kInject_s;
+  const RigConfig hw = rig(true);
+  const Case c =
+      run_case("silent drive at 100 Hz, moving", hw, f, {}, nullptr, 8.0, "paper-smooth", PlantKind::kIdeal, 100.0);
+  EXPECT_EQ(c.r.fault, FirmwareFault::kEncoderStale) << firmware_fault_name(c.r.fault);
+  EXPECT_EQ(c.r.fault_drive, 2);
+  EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
+  EXPECT_LT(c.fault_t_s - kInject_s, (hw.safety.encoder_bridge_cycles + 2) * 0.01 + 1e-6);
+  EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
+  EXPECT_GT(c.r.min_z_m, 0.2);
+  EXPECT_FALSE(c.r.floor_hit);
   expect_complete_log(c);
 }
 

@@ -10,7 +10,7 @@
 #
 # Jobs (the JOBS argument, a space-separated list; default all, in this order):
 #   two_process           winchsim serve + winchctl --can, paper-smooth, 8 s of tracking
-#   fault_silent_node     drive 2 falls silent while TRACKING (scenario hold: the grab at rest)
+#   fault_silent_node     drive 2 falls silent while TRACKING paper-smooth (the grab moving)
 #   fault_frozen_encoder  drive 0's encoder estimate freezes while TRACKING paper-smooth
 #   fault_axis_error      drive 1 reports DRV_FAULT (and disarms itself) while TRACKING paper-smooth
 #   socketcan             the SocketCanBus gtest binary against the kernel's CAN stack (vcan0, vcan1)
@@ -176,7 +176,7 @@ for job in $jobs; do
       ;;
     two_process) run_pair two_process paper-smooth 8 50 ;;
     fault_silent_node)
-      run_pair fault_silent_node hold $fault_tracking_s $fault_after_cs \
+      run_pair fault_silent_node paper-smooth $fault_tracking_s $fault_after_cs \
         --fault-silent-axis 2 --fault-silent-from $fault_at_s
       ;;
     fault_frozen_encoder)
