@@ -38,6 +38,8 @@ namespace {
 // Before any motion: the whole path against the workspace, the pulleys'
 // hull, the speed and acceleration limits and tension feasibility, at the
 // control period. Prints the first offending time and reason; false: refuse.
+// Then the stops and landings it would need (verify_stop_paths): a failure
+// there is printed as a warning only (docs/safety.md).
 bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, double duration_s, double rate_hz,
                          const std::string& what) {
   const TrajectoryVerdict v = verify_trajectory(cfg.model, trajectory, duration_s, 1.0 / rate_hz);
@@ -45,8 +47,6 @@ bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, dou
     std::fprintf(stderr, "winchctl: %s: trajectory refused before any motion: %s\n", what.c_str(), v.message.c_str());
     return false;
   }
-  // The stops and landings the firmware would fly from each instant
-  // (docs/safety.md, "The stops it would fly"): reported, not refused.
   const FirmwareSettings fw_defaults;
   StopPathSettings st;
   st.stop_decel_mps2 = fw_defaults.stop_decel_mps2;
@@ -520,8 +520,8 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   }
   MonotonicClock clock;
   const std::int64_t dt_ns = static_cast<std::int64_t>(std::llround(1e9 / fs.rate_hz));
-  // Preallocated: the loop below allocates nothing (the samples stop at capacity).
-  // Fixed memory however long the rig runs (control/histogram.hpp).
+  // The loop below allocates nothing: its timings go into fixed-memory
+  // histograms, whatever the run's length (control/histogram.hpp).
   LogHistogram wake_us(kLatencyUnit_us), period_us(kLatencyUnit_us), rx_to_tx_us(kLatencyUnit_us);
   // State changes are printed by a console thread, not by the loop (no
   // stdout in the loop): the loop publishes state and fault in one atomic.

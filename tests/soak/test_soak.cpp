@@ -93,7 +93,6 @@ struct SoakStats {
   bool k_contiguous = true;
   long faults_before_slip = 0;
   double first_fault_fw_s = -1.0;
-  std::uint16_t first_fault = 0;
   double max_error_m = 0.0;  // |true - reference| while TRACKING, before the slip
   double max_error_t_s = 0.0;
   double max_error_first10_m = 0.0, max_error_last10_m = 0.0;
@@ -110,10 +109,7 @@ bool soak_sink(void*, const SimLogRow& r) {
   ++s.rows;
   const bool before_slip = r.fw.fw_t_s < s.slip_rig_s;
   if (r.fw.fault != 0) {
-    if (s.first_fault_fw_s < 0.0) {
-      s.first_fault_fw_s = r.fw.fw_t_s;
-      s.first_fault = r.fw.fault;
-    }
+    if (s.first_fault_fw_s < 0.0) s.first_fault_fw_s = r.fw.fw_t_s;
     if (before_slip) ++s.faults_before_slip;
   }
   if (!r.truth.held) s.lifted = true;
@@ -197,8 +193,8 @@ TEST(Soak, AnHourOfPickAndPlaceWithPayloadsDisturbancesAndCreepRunsFaultFreeAndT
               1e3 * s.max_error_last10_m);
   std::printf("soak: max FK residual before the slip %.3f mm (threshold %.1f mm); min height %.3f m\n",
               1e3 * s.fk_residual_max_before_slip_m, 1e3 * cfg.safety.fk_residual_max_m, s.min_z_airborne_m);
-  std::printf("soak: slip of %.0f mm on drive %d detected as %s after %.3f s, reaction %s, final %s\n", 1e3 * kSlip_m,
-              r.fault_drive, std::string(firmware_fault_name(r.fault)).c_str(), detect_s,
+  std::printf("soak: slip of %.0f mm on drive %d detected as %s (drive %d) after %.3f s, reaction %s, final %s\n",
+              1e3 * kSlip_m, kSlipAxis, std::string(firmware_fault_name(r.fault)).c_str(), r.fault_drive, detect_s,
               std::string(fault_reaction_name(r.reaction)).c_str(),
               std::string(firmware_state_name(r.final_state)).c_str());
   std::printf("soak: RSS at 5 min %.2f MiB, max after %.2f MiB, last %.2f MiB\n", rss_ref / 1048576.0,
