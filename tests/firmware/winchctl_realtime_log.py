@@ -53,6 +53,8 @@ class LogTail:
     def poll(self):
         try:
             with open(self.path, "rb") as f:
+                if os.fstat(f.fileno()).st_size < self.offset:
+                    raise RuntimeError(f"{self.path} was truncated while it was being read")
                 f.seek(self.offset)
                 data = f.read()
         except FileNotFoundError:
@@ -246,6 +248,11 @@ def mode_signal(winchctl, out, sigs):
         return r[c["state"]] == "HOLDING"
 
     for _ in range(3):  # a busy machine may stall the loop into a timing fault before the signal
+        # A repeated run starts from no files: the tail must not read the
+        # last run's rows while the new winchctl has yet to truncate them.
+        for name in ("log.csv", "metrics.json", "bus.log"):
+            if os.path.exists(f"{out}/{name}"):
+                os.remove(f"{out}/{name}")
         proc = run(winchctl_cmd(winchctl, out, duration_s, log), out)
         tail = LogTail(log)
         seen = wait_for_row(proc, tail, tracking_half_a_second, "0.5 s of TRACKING")
