@@ -208,6 +208,7 @@ void Firmware::enter(FirmwareState s, std::int64_t now_ns) noexcept {
         send(d.bus(), d.torque_frame(0.0));
       }
       closed_loop_requests_ = 0;
+      arming_errors_cleared_ = false;
       break;
     case FirmwareState::kPretension:
       direction_cable_ = 0;
@@ -514,9 +515,23 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
       if (!check_buses(now_ns) || !check_drives(now_ns)) break;
       send_torques(Vec4::Zero());  // keeps the drives' watchdogs fed
       // Request closed loop 20 ms after the mode was set, again every 200 ms
-      // for drives that have not confirmed it.
-      if (in_state_s >= 0.02 + 0.2 * closed_loop_requests_) {
+      // for drives that have not confirmed it. A drive whose watchdog expired
+      // while the others were still arming (this loop woke late: nothing is
+      // lifted yet, so the expiry is the loop's, not the drive's) refuses
+      // closed loop until its error is cleared: Clear_Errors goes 20 ms
+      // before the retry and always a period before it (Set_Axis_State's
+      // lower id would overtake it on the bus). Any other error stays, and arming times out
+      // naming the drive and the bits.
+      const double next_request_s = 0.02 + 0.2 * closed_loop_requests_;
+      if (closed_loop_requests_ > 0 && !arming_errors_cleared_ && in_state_s >= next_request_s - 0.02) {
+        arming_errors_cleared_ = true;
+        for (const WinchDrive& d : drives_)
+          if (!d.closed_loop() &&
+              d.status().axis_error == static_cast<std::uint32_t>(odrive::ODriveError::kWatchdogTimerExpired))
+            send(d.bus(), d.clear_errors_frame());
+      } else if (in_state_s >= next_request_s) {
         ++closed_loop_requests_;
+        arming_errors_cleared_ = false;
         for (const WinchDrive& d : drives_)
           if (!d.closed_loop()) send(d.bus(), d.closed_loop_frame());
       }
@@ -529,7 +544,9 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
       } else if (in_state_s > settings_.arming_timeout_s) {
         int first = 0;
         while (first < kNumCables && drives_[static_cast<std::size_t>(first)].closed_loop()) ++first;
-        fail(FirmwareFault::kArmingTimeout, first, 0, now_ns);
+        const std::uint32_t bits =
+            first < kNumCables ? drives_[static_cast<std::size_t>(first)].status().axis_error : 0;
+        fail(FirmwareFault::kArmingTimeout, first, bits, now_ns);
       }
       break;
     }

@@ -171,7 +171,8 @@ class Firmware {
   [[nodiscard]] FirmwareState state() const noexcept { return state_; }
   [[nodiscard]] FirmwareFault fault() const noexcept { return fault_; }
   [[nodiscard]] int fault_drive() const noexcept { return fault_drive_; }  // -1 if none
-  // The fault's detail: the axis error bits (drive faults), the bus index
+  // The fault's detail: the axis error bits (drive faults and
+  // arming_timeout: the unarmed drive's active errors), the bus index
   // (bus faults), the cycle's Fault (control), else 0.
   [[nodiscard]] std::uint32_t fault_detail() const noexcept { return fault_detail_; }
   [[nodiscard]] FaultReaction reaction() const noexcept { return reaction_; }
@@ -240,6 +241,7 @@ class Firmware {
   std::int64_t t0_ns_ = 0, state_since_ns_ = 0, tracking_start_ns_ = 0;
   int consecutive_overruns_ = 0;
   int closed_loop_requests_ = 0;
+  bool arming_errors_cleared_ = false;  // Clear_Errors sent for the next closed-loop request
   Vec4 holding_tension_N_ = Vec4::Zero();
   std::int64_t rx_done_ns_ = 0;  // real monotonic time at the end of receive_all()
   int direction_cable_ = 0;      // PRETENSION direction check: cable under test

@@ -56,6 +56,7 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
   bool landing_seen = false;  // from LANDING on, touching the floor is the plan
   std::int64_t last_wake_ns = 0;
   bool overran = false;
+  bool stalled = false;  // FirmwareSideFaults::stall_at_s has happened
 
   if (opt.on_loop_begin) opt.on_loop_begin(opt.hook_context);
   std::int64_t slot = 0;  // the schedule: period `slot` starts at t0 + slot * dt
@@ -67,6 +68,20 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
     const double wake_latency_us = 1e-3 * static_cast<double>(woke_ns - deadline_ns);
     std::int64_t missed = 0;
     if (!opt.realtime) overran = false;
+    const FirmwareSideFaults& ff = opt.firmware_faults;
+    if (!opt.realtime && !stalled && ff.stall_at_s >= 0.0 && deadline_ns - t0_ns >= std::llround(ff.stall_at_s * 1e9)) {
+      // The drives are hardware of their own: they run on, period by
+      // period, while the firmware sleeps (their watchdogs expire on time,
+      // and their frames queue up for the firmware).
+      stalled = true;
+      const std::int64_t skipped = std::llround(ff.stall_s * 1e9) / dt_ns;
+      for (std::int64_t m = 0; m < skipped; ++m) rig.step(deadline_ns + m * dt_ns, dt_s);
+      overran = skipped > 0;
+      res.timing.overruns += static_cast<long>(skipped);
+      slot += skipped;
+      deadline_ns += skipped * dt_ns;
+      clock.sleep_until(deadline_ns);
+    }
     if (opt.realtime) {
       wake_us.record(wake_latency_us);
       if (k > 0) period_us.record(1e-3 * static_cast<double>(woke_ns - last_wake_ns));
@@ -89,7 +104,6 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
     clock.sleep_until(deadline_ns + dt_ns / 2);
     const FirmwareState prev = fw.state();
     const std::int64_t fw_now_ns = clock.now_ns();
-    const FirmwareSideFaults& ff = opt.firmware_faults;
     const double since_start_s = 1e-9 * static_cast<double>(fw_now_ns - t0_ns);
     if (ff.bus >= 0 && static_cast<std::size_t>(ff.bus) < wires.size()) {
       const bool on = since_start_s >= ff.bus_from_s && since_start_s < ff.bus_until_s;

@@ -29,6 +29,13 @@ struct FirmwareSideFaults {
   double bus_until_s = 1e30;     // then error-active again (restart-ms)
   double overrun_from_s = -1.0;  // periods in [from, until) are reported as overrun, -1: none
   double overrun_until_s = 0.0;
+  // One late wake-up: the first period from stall_at_s (time since power-up)
+  // starts stall_s late, as a loop preempted that long would. The periods it
+  // spans are skipped and counted as overruns; the rig steps through them
+  // period by period (its drives' watchdogs expire, their frames queue up).
+  // Virtual clock only; stall_at_s < 0: none.
+  double stall_at_s = -1.0;
+  double stall_s = 0.0;
 };
 
 struct FirmwareSimOptions {

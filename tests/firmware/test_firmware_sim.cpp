@@ -115,6 +115,74 @@ TEST(FirmwareSim, LogSinkGetsOneRowPerPeriodFromBootToTheEnd) {
   EXPECT_GE(tracking->fw.rx_to_tx_us, 0.0);
 }
 
+// The firmware's time (fw_t_s) of the first logged period in state s, -1 if none.
+double first_in(const std::vector<SimLogRow>& rows, FirmwareState s) {
+  for (const SimLogRow& row : rows)
+    if (row.fw.state == static_cast<std::uint8_t>(s)) return row.fw.fw_t_s;
+  return -1.0;
+}
+
+FirmwareSimResult run_logged(const RigConfig& cfg, const FirmwareSimOptions& base) {
+  FirmwareSimOptions opt = base;
+  opt.firmware.tracking_duration_s = 2.0;
+  opt.keep_log = false;
+  opt.log_sink = &keep_row;
+  opt.max_run_s = 30.0;
+  g_rows.clear();
+  g_rows.reserve(20000);
+  return run_firmware_sim(cfg, make_scenario("paper-smooth", cfg.model), opt);
+}
+
+TEST(FirmwareSim, WatchdogsThatExpireWhileArmingBecauseTheLoopWokeLateAreClearedAndTheRigArms) {
+  const RigConfig cfg = paper_config();
+  const FirmwareSimResult plain = run_logged(cfg, {});
+  ASSERT_EQ(plain.final_state, FirmwareState::kStopped);
+  const double arming_s = first_in(g_rows, FirmwareState::kArming);
+  const double pretension_s = first_in(g_rows, FirmwareState::kPretension);
+  ASSERT_GT(arming_s, 0.0);
+  // Closed loop is requested 20 ms into ARMING, and the next round of
+  // heartbeats (every 100 ms) confirms it: the drives are in closed loop for
+  // the last 10 ms of ARMING.
+  ASSERT_GT(pretension_s - arming_s, 0.035);
+  ASSERT_LT(pretension_s - arming_s, 0.2);
+
+  // The loop stalls 150 ms from 10 ms before the heartbeats would have
+  // confirmed closed loop: every drive's 50 ms watchdog expires, and the
+  // heartbeats the firmware reads when it wakes say IDLE with
+  // WATCHDOG_TIMER_EXPIRED.
+  FirmwareSimOptions opt;
+  opt.firmware_faults.stall_at_s = pretension_s - 0.01;
+  opt.firmware_faults.stall_s = 0.15;
+  const FirmwareSimResult r = run_logged(cfg, opt);
+  EXPECT_EQ(r.final_state, FirmwareState::kStopped)
+      << firmware_fault_name(r.fault) << " drive " << r.fault_drive << " detail 0x" << std::hex << r.fault_detail;
+  EXPECT_EQ(r.fault, FirmwareFault::kNone);
+  EXPECT_GT(r.boot_to_tracking_s, 0.0);
+  EXPECT_GE(r.timing.overruns, 149);
+  // The drives armed again at the second request (220 ms into ARMING), after
+  // their errors were cleared, well before the arming timeout.
+  const double rearmed_s = first_in(g_rows, FirmwareState::kPretension) - first_in(g_rows, FirmwareState::kArming);
+  EXPECT_GT(rearmed_s, 0.22);
+  EXPECT_LT(rearmed_s, 0.22 + 0.1 + 0.01);
+}
+
+TEST(FirmwareSim, ADriveErrorWhileArmingIsNotClearedAndArmingTimesOutNamingTheDriveAndItsBits) {
+  const RigConfig cfg = paper_config();
+  (void)run_logged(cfg, {});
+  const double arming_s = first_in(g_rows, FirmwareState::kArming);
+  ASSERT_GT(arming_s, 0.0);
+  FirmwareSimOptions opt;
+  opt.faults.error_axis = 1;
+  opt.faults.error_at_s = arming_s + 0.01;  // after ARMING's Clear_Errors, before the closed-loop request
+  const FirmwareSimResult r = run_logged(cfg, opt);
+  EXPECT_EQ(r.final_state, FirmwareState::kFault);
+  EXPECT_EQ(r.fault, FirmwareFault::kArmingTimeout) << firmware_fault_name(r.fault);
+  EXPECT_EQ(r.fault_drive, 1);
+  EXPECT_EQ(r.fault_detail, static_cast<std::uint32_t>(odrive::ODriveError::kDrvFault));
+  EXPECT_EQ(r.reaction, FaultReaction::kDisarm);  // nothing was lifted
+  EXPECT_EQ(r.boot_to_tracking_s, 0.0);
+}
+
 TEST(FirmwareSim, StopRequestWhileMovingFastBringsTheGrabSmoothlyToRest) {
   // SIGINT at full speed on the paper sinusoid: the reference decelerates
   // within stop_decel_mps2 and the grab follows it to rest; no jump to a
