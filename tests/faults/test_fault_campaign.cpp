@@ -303,6 +303,62 @@ TEST(FaultCampaign, OverrunsInARowAreAFaultThatLandsTheGrab) {
   expect_complete_log(c);
 }
 
+// One late wake-up (the loop preempted): the drives run on through it on
+// their last setpoints, their frames queue up, and their watchdogs
+// (can.watchdog_timeout_s, 50 ms) decide what a stall costs.
+TEST(FaultCampaign, ALoopStallShorterThanTheDrivesWatchdogIsRiddenThrough) {
+  FirmwareSideFaults ff;
+  ff.stall_at_s = kInject_s;
+  ff.stall_s = 0.03;
+  const Case c = run_case("30 ms loop stall", rig(false), {}, ff);
+  double error_m = 0.0;  // the true position against the reference, over the 0.5 s from the stall
+  for (const SimLogRow& r : g_rows) {
+    if (r.fw.fw_t_s < kInject_s || r.fw.fw_t_s > kInject_s + 0.5) continue;
+    const auto& p = r.truth.p_WG_m;
+    const auto& d = r.fw.p_WD_m;
+    error_m = std::max(error_m, std::hypot(p[0] - d[0], p[1] - d[1], p[2] - d[2]));
+  }
+  std::printf("  largest tracking error in the 0.5 s from the stall %.1f mm\n", 1e3 * error_m);
+  EXPECT_EQ(c.r.fault, FirmwareFault::kNone) << firmware_fault_name(c.r.fault);
+  EXPECT_EQ(c.r.final_state, FirmwareState::kStopped);
+  EXPECT_GE(c.r.timing.overruns, 30);
+  EXPECT_LT(error_m, 0.05);  // 30 ms on the last setpoints, then the law catches up
+  EXPECT_FALSE(c.r.floor_hit);
+  expect_complete_log(c);
+}
+
+TEST(FaultCampaign, ALoopStallLongerThanTheWatchdogIdlesTheDrivesAndTheBrakesHold) {
+  FirmwareSideFaults ff;
+  ff.stall_at_s = kInject_s;
+  ff.stall_s = 0.1;
+  const Case c = run_case("100 ms loop stall, brakes", rig(true), {}, ff);
+  // The first heartbeat read after the stall says IDLE with the watchdog's bit.
+  EXPECT_TRUE(c.r.fault == FirmwareFault::kDriveError || c.r.fault == FirmwareFault::kDriveLeftClosedLoop)
+      << firmware_fault_name(c.r.fault);
+  EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
+  EXPECT_LT(c.fault_t_s - kInject_s, 0.1 + 0.1 + 2e-3);  // the stall, then at most a heartbeat period
+  EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
+  EXPECT_GT(c.r.min_z_m, 0.2);
+  EXPECT_FALSE(c.r.floor_hit);
+  EXPECT_GT(c.end_z_m, 0.3);
+  expect_complete_log(c);
+}
+
+TEST(FaultCampaign, ALoopStallLongerThanTheWatchdogDropsAGrabWithoutBrakes) {
+  FirmwareSideFaults ff;
+  ff.stall_at_s = kInject_s;
+  ff.stall_s = 0.1;
+  const Case c = run_case("100 ms loop stall, no brakes", rig(false), {}, ff);
+  EXPECT_TRUE(c.r.fault == FirmwareFault::kDriveError || c.r.fault == FirmwareFault::kDriveLeftClosedLoop)
+      << firmware_fault_name(c.r.fault);
+  // The drives idled themselves: nothing holds the grab, whatever the
+  // firmware commands on waking. The watchdog is the rig's tolerance of a
+  // stalled controller; without brakes it is also how long the grab is held.
+  EXPECT_TRUE(c.r.floor_hit);
+  EXPECT_NEAR(c.end_z_m, 0.0, 5e-3);
+  expect_complete_log(c);
+}
+
 TEST(FaultCampaign, LeavingTheWorkspaceIsAFaultThatLandsTheGrab) {
   const RigConfig hw = rig(false);
   RigConfig told = hw;
