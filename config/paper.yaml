@@ -133,7 +133,7 @@ safety:
   landing_speed_mps: 1.0      # peak speed of the landing path
   unload_s: 0.5               # landed: tensions ramp to zero, then the drives idle
   fault_hold_s: 0.5           # trustworthy feedback: stop, hold this long, then land
-  fault_stop_decel_mps2: 15.0
+  fault_stop_decel_mps2: 5.0   # the paper rig cannot stop harder along its paths (docs/safety.md, "The stops it would fly")
   open_loop_hold_s: 0.5       # no trustworthy feedback, no brakes: hold the weight open loop, then disarm
   encoder_bridge_cycles: 20   # a missing encoder estimate is predicted for 20 periods, then FAULT
   infeasible_max_s: 0.25

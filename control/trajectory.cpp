@@ -141,6 +141,48 @@ TrajectorySample StopProfile::sample(double t_since_s) const noexcept {
   return s;
 }
 
+// ------------------------------------------------------------------ PathStop
+
+void PathStop::plan(const Trajectory& path, double t0_s, double decel_mps2, double min_duration_s) noexcept {
+  path_ = &path;
+  t0_s_ = std::isfinite(t0_s) ? t0_s : 0.0;
+  double T = std::isfinite(min_duration_s) && min_duration_s > 0.0 ? min_duration_s : 1e-3;
+  if (std::isfinite(decel_mps2) && decel_mps2 > 0.0) {
+    // The path speed over the stretch the stop covers (tau in [t0, t0 + T/2])
+    // sets T; a longer T covers more path, so iterate a few times.
+    constexpr int kSamples = 16, kRounds = 4;
+    for (int round = 0; round < kRounds; ++round) {
+      double speed_max = 0.0;
+      for (int k = 0; k < kSamples; ++k) {
+        const double speed = path.sample(t0_s_ + 0.5 * T * k / (kSamples - 1)).v_WD_mps.norm();
+        if (std::isfinite(speed)) speed_max = std::max(speed_max, speed);
+      }
+      const double need = 1.5 * speed_max / decel_mps2;
+      if (!(need > T)) break;
+      T = need;
+    }
+  }
+  duration_s_ = T;
+  rest_ = TrajectorySample{};
+  rest_.p_WD_m = path.sample(rest_time_s()).p_WD_m;
+}
+
+TrajectorySample PathStop::sample(double t_since_s) const noexcept {
+  if (path_ == nullptr) return rest_;
+  if (t_since_s >= duration_s_) return rest_;
+  const double u = std::max(0.0, t_since_s);
+  const double x = u / duration_s_;
+  const double rate = 1.0 - x * x * (3.0 - 2.0 * x);           // tau' = 1 - S(x)
+  const double rate_dot = -6.0 * x * (1.0 - x) / duration_s_;  // tau''
+  const double tau = t0_s_ + u - duration_s_ * x * x * x * (1.0 - 0.5 * x);
+  const TrajectorySample p = path_->sample(tau);
+  TrajectorySample s;
+  s.p_WD_m = p.p_WD_m;
+  s.v_WD_mps = p.v_WD_mps * rate;
+  s.a_WD_mps2 = p.a_WD_mps2 * (rate * rate) + p.v_WD_mps * rate_dot;
+  return s;
+}
+
 // ---------------------------------------------------------------- MoveProfile
 
 void MoveProfile::plan(const Vec3& from_m, const Vec3& to_m, double peak_speed_mps, double min_duration_s) noexcept {

@@ -75,6 +75,33 @@ class StopProfile {
   std::array<Vec3, 5> coeff_{};  // in normalised time tau in [0, 1]
 };
 
+// A stop along the trajectory's own path, planned inside the loop (noexcept,
+// no allocation): the reference keeps following path(tau) while its clock
+// slows, tau' = 1 - S(u / T) for u = time since plan() and S the cubic
+// smoothstep, so tau advances T / 2 in all and the grab comes to rest at
+// path(t0 + T / 2). Position, velocity and acceleration are continuous at
+// both ends: v = path'(tau) tau', a = path''(tau) tau'^2 + path'(tau) tau''.
+// The path's own acceleration only shrinks (tau'^2 <= 1); the slowing adds
+// at most 1.5 |path'| / T along the path, and T is the shortest time that
+// keeps that within decel_mps2 for the path speed ahead (sampled), and at
+// least min_duration_s. Unlike StopProfile's straight line, the grab stays
+// on a path that was verified before motion (no overshoot past its bends
+// towards the frame's edges). The path must outlive the stop.
+class PathStop {
+ public:
+  void plan(const Trajectory& path, double t0_s, double decel_mps2, double min_duration_s) noexcept;
+  [[nodiscard]] TrajectorySample sample(double t_since_s) const noexcept;
+  [[nodiscard]] double duration_s() const noexcept { return duration_s_; }
+  [[nodiscard]] const Vec3& rest_point_m() const noexcept { return rest_.p_WD_m; }
+  // The path time the grab rests at: t0 + T / 2.
+  [[nodiscard]] double rest_time_s() const noexcept { return t0_s_ + 0.5 * duration_s_; }
+
+ private:
+  const Trajectory* path_ = nullptr;
+  double t0_s_ = 0.0, duration_s_ = 0.0;
+  TrajectorySample rest_{};
+};
+
 // A rest-to-rest move planned inside the loop (noexcept, no allocation):
 // the minimum-jerk quintic p0 + (p1 - p0)(10 s^3 - 15 s^4 + 6 s^5), whose
 // peak speed is 1.875 |p1 - p0| / T; T is the shortest time that keeps the

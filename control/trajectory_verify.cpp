@@ -346,7 +346,8 @@ TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSetting
       st.landing_m.allFinite() && st.landing_speed_mps > 0.0 && std::isfinite(st.landing_speed_mps) &&
       std::isfinite(st.landing_min_s) && st.landing_min_s >= 0.0 && std::isfinite(st.workspace_margin_m) &&
       st.workspace_margin_m >= 0.0 && st.samples_per_path >= 2 && st.samples_per_path <= 1000 &&
-      st.tension_floor_N > 0.0 && st.tension_floor_N <= model.tension_min_N;
+      st.tension_floor_N > 0.0 && st.tension_floor_N <= model.tension_min_N &&
+      std::isfinite(st.force_shortfall_max_N) && st.force_shortfall_max_N >= 0.0;
   if (!std::isfinite(duration_s) || !(duration_s >= 0.0) || !std::isfinite(step_s) || !(step_s > 0.0) ||
       !(duration_s / step_s <= 1e7) || !settings_ok) {
     verdict.ok = false;
@@ -361,7 +362,21 @@ TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSetting
   auto check = [&](double t, const TrajectorySample& s, const std::string& path, double along_s) -> bool {
     PointFault f;
     TensionResult tr;
-    if (geometry_ok(bounds, s, f) && tensions_ok(bounds, s, tr, f)) {
+    bool ok = geometry_ok(bounds, s, f);
+    if (ok && !tensions_ok(bounds, s, tr, f)) {
+      // Infeasible: the closest reachable force may still be near enough.
+      const Vec3 wanted_N = model.mass_kg * (s.a_WD_mps2 + Vec3(0.0, 0.0, model.gravity_mps2));
+      const double shortfall_N = (tr.force_N - wanted_N).norm();
+      ok = shortfall_N <= st.force_shortfall_max_N;
+      if (ok && shortfall_N > verdict.max_force_shortfall_N) {
+        verdict.max_force_shortfall_N = shortfall_N;
+        verdict.max_force_shortfall_time_s = t;
+      }
+      if (!ok)
+        f.what +=
+            format("; the closest reachable force misses it by %.3g N > %g N", shortfall_N, st.force_shortfall_max_N);
+    }
+    if (ok) {
       ++verdict.samples;
       return true;
     }
@@ -369,10 +384,10 @@ TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSetting
     return false;
   };
   const int n = st.samples_per_path;
-  auto check_stop_and_landing = [&](double t, const TrajectorySample& from, double decel, const char* kind) -> bool {
-    StopProfile stop;
-    stop.plan(from, decel, st.stop_min_s);
-    const std::string stop_name = format("a %s stop from here (%g m/s^2)", kind, decel);
+  auto check_stop_and_landing = [&](double t, double decel, const char* kind) -> bool {
+    PathStop stop;
+    stop.plan(trajectory, t, decel, st.stop_min_s);
+    const std::string stop_name = format("a %s stop along the path from here (%g m/s^2)", kind, decel);
     for (int k = 0; k < n; ++k) {
       const double u = stop.duration_s() * k / (n - 1);
       if (!check(t, stop.sample(u), stop_name, u)) return false;
@@ -391,9 +406,8 @@ TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSetting
     double t = static_cast<double>(k) * step_s;
     const bool last = !(t < duration_s);
     if (last) t = duration_s;
-    const TrajectorySample from = trajectory.sample(t);
-    if (!check_stop_and_landing(t, from, st.stop_decel_mps2, "normal")) return verdict;
-    if (!check_stop_and_landing(t, from, st.fault_stop_decel_mps2, "fault")) return verdict;
+    if (!check_stop_and_landing(t, st.stop_decel_mps2, "normal")) return verdict;
+    if (!check_stop_and_landing(t, st.fault_stop_decel_mps2, "fault")) return verdict;
     if (last) break;
   }
   return verdict;

@@ -65,6 +65,11 @@ struct TrajectoryVerdict {
   // cable tensions the cycle's distribution gives for the feed-forward force.
   double max_tension_N = 0.0;
   double min_tension_N = 0.0;
+  // verify_stop_paths: the largest |force wanted - force reachable| over the
+  // checked samples (within force_shortfall_max_N), N, and the trajectory
+  // instant of the stop it occurs on.
+  double max_force_shortfall_N = 0.0;
+  double max_force_shortfall_time_s = 0.0;
   std::string message;  // "" when ok, else e.g. "t = 3.210 s: cable 2 would need 1204 N > tension max 1000 N ..."
 };
 
@@ -82,9 +87,9 @@ struct TrajectoryVerdict {
                                                   double duration_s, double step_s);
 
 // The paths the firmware would fly if it had to stop at any instant of the
-// trajectory (firmware/firmware.cpp): a StopProfile from the reference's
-// state with the normal end's deceleration (HOLDING) and with the fault
-// deceleration (FAULT_HOLD), then, from each stop's rest point, the
+// trajectory (firmware/firmware.cpp): a PathStop along the trajectory from
+// that instant with the normal end's deceleration (HOLDING) and with the
+// fault deceleration (FAULT_HOLD), then, from each stop's rest point, the
 // MoveProfile of LANDING to the landing pose. Given by the caller (control/
 // does not read configs; winchctl takes them from FirmwareSettings and the
 // rig file's `safety:` section).
@@ -102,6 +107,11 @@ struct StopPathSettings {
   // model's tension_min_N (the law's tautness margin for tracking): cables
   // only pull, and a stop is brief. Must be > 0 and <= tension_min_N.
   double tension_floor_N = 0.01;
+  // Where no tension distribution reaches m (a + g), the cycle flies the
+  // closest force it can (the clamped distribution): a stop may miss the
+  // wanted force by at most this much, N (its deceleration is then off by
+  // at most force_shortfall_max_N / m). 0: every instant must be feasible.
+  double force_shortfall_max_N = 0.0;
   int samples_per_path = 16;  // instants checked along each stop and each landing (>= 2)
 };
 
@@ -109,8 +119,9 @@ struct StopPathSettings {
 // those paths, sampled at samples_per_path instants, must stay strictly below
 // the pulleys and inside their quadrilateral, inside the workspace box grown
 // by workspace_margin_m, and have a feasible tension distribution for
-// m (a + g) as verify_trajectory(), with tension_floor_N for the lower bound. Speed and acceleration limits are not
-// applied (a stop only slows down; its deceleration is the setting's).
+// m (a + g) as verify_trajectory(), with tension_floor_N for the lower bound,
+// or come within force_shortfall_max_N of it. Speed and acceleration limits
+// are not applied (a stop only slows down; its deceleration is the setting's).
 // The verdict's time is the trajectory instant the stop starts from; the
 // message says which path failed and where along it. Start-up only (formats
 // a message on failure). Stop paths move continuously with their start, so

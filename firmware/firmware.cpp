@@ -265,7 +265,7 @@ void Firmware::fail(FirmwareFault f, int drive, std::uint32_t detail, std::int64
   if (trusted) {
     reaction_ = FaultReaction::kLand;
     if (state_ != FirmwareState::kLanding) {
-      stop_.plan(telemetry_.cycle.reference, config_.safety.fault_stop_decel_mps2, settings_.stop_min_s);
+      plan_stop(config_.safety.fault_stop_decel_mps2);
       enter(FirmwareState::kFaultHold, now_ns);
     }
   } else if (all_braked()) {
@@ -402,6 +402,18 @@ void Firmware::open_loop(const Vec4& tension_N) noexcept {
   send_torques(torques_for(telemetry_.cycle.tension_cmd_N));
 }
 
+// From TRACKING (the reference is the trajectory at telemetry_.tracking_t_s,
+// set with it in control_step): along the path. Otherwise from the last
+// reference, on a straight line.
+void Firmware::plan_stop(double decel_mps2) noexcept {
+  stop_on_path_ = state_ == FirmwareState::kTracking;
+  if (stop_on_path_) {
+    path_stop_.plan(trajectory_, telemetry_.tracking_t_s, decel_mps2, settings_.stop_min_s);
+  } else {
+    line_stop_.plan(telemetry_.cycle.reference, decel_mps2, settings_.stop_min_s);
+  }
+}
+
 // TRACKING, HOLDING, FAULT_HOLD, LANDING: the law on the reference of the state.
 void Firmware::control_step(std::int64_t now_ns) noexcept {
   const SafetyConfig& sc = config_.safety;
@@ -420,7 +432,7 @@ void Firmware::control_step(std::int64_t now_ns) noexcept {
   switch (state_) {
     case FirmwareState::kTracking: ref = trajectory_.sample(telemetry_.tracking_t_s); break;
     case FirmwareState::kLanding: ref = landing_.sample(in_state_s); break;
-    default: ref = stop_.sample(in_state_s); break;  // HOLDING, FAULT_HOLD
+    default: ref = stop_sample(in_state_s); break;  // HOLDING, FAULT_HOLD
   }
   const Fault f = cycle_.update(ref, dt_s_);
   telemetry_.cycle = cycle_.telemetry();
@@ -440,15 +452,15 @@ void Firmware::control_step(std::int64_t now_ns) noexcept {
   switch (state_) {
     case FirmwareState::kTracking:
       if (stop_requested_ || telemetry_.tracking_t_s + 0.5 * dt_s_ >= settings_.tracking_duration_s) {
-        stop_.plan(ref, settings_.stop_decel_mps2, settings_.stop_min_s);
+        plan_stop(settings_.stop_decel_mps2);
         enter(FirmwareState::kHolding, now_ns);
       }
       break;
     case FirmwareState::kHolding:
     case FirmwareState::kFaultHold: {
       const double hold_s = state_ == FirmwareState::kHolding ? settings_.hold_s : sc.fault_hold_s;
-      if (in_state_s + 0.5 * dt_s_ >= stop_.duration_s() + hold_s) {
-        landing_.plan(stop_.rest_point_m(), landing_pose_m(config_), sc.landing_speed_mps, 0.5);
+      if (in_state_s + 0.5 * dt_s_ >= stop_duration_s() + hold_s) {
+        landing_.plan(stop_rest_point_m(), landing_pose_m(config_), sc.landing_speed_mps, 0.5);
         enter(FirmwareState::kLanding, now_ns);
       }
       break;

@@ -248,7 +248,23 @@ class Firmware {
   bool direction_stepping_ = false;
   std::int64_t direction_since_ns_ = 0;
   double direction_length_before_m_ = 0.0;
-  StopProfile stop_{};  // HOLDING's reference
+  // HOLDING's and FAULT_HOLD's reference: a stop from TRACKING follows the
+  // trajectory's path (PathStop, the stop verify_stop_paths checks before
+  // motion); one from a reference that is already stopping (a fault while
+  // HOLDING) comes to rest on a straight line (StopProfile).
+  bool stop_on_path_ = false;
+  PathStop path_stop_{};
+  StopProfile line_stop_{};
+  void plan_stop(double decel_mps2) noexcept;
+  [[nodiscard]] TrajectorySample stop_sample(double t_since_s) const noexcept {
+    return stop_on_path_ ? path_stop_.sample(t_since_s) : line_stop_.sample(t_since_s);
+  }
+  [[nodiscard]] double stop_duration_s() const noexcept {
+    return stop_on_path_ ? path_stop_.duration_s() : line_stop_.duration_s();
+  }
+  [[nodiscard]] const Vec3& stop_rest_point_m() const noexcept {
+    return stop_on_path_ ? path_stop_.rest_point_m() : line_stop_.rest_point_m();
+  }
   FirmwareTelemetry telemetry_{};
   FirmwareCounters counters_{};
 };

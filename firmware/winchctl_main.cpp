@@ -35,11 +35,16 @@ using namespace cdpr;
 
 namespace {
 
+// A stop may miss the force it wants by this fraction of the grab's weight
+// where the cables cannot reach it (the deceleration is then off by at most
+// this many g; docs/safety.md, "The stops it would fly").
+constexpr double kStopForceShortfallMax = 0.05;
+
 // Before any motion: the whole path against the workspace, the pulleys'
 // hull, the speed and acceleration limits and tension feasibility, at the
 // control period. Prints the first offending time and reason; false: refuse.
-// Then the stops and landings it would need (verify_stop_paths): a failure
-// there is printed as a warning only (docs/safety.md).
+// Then the stops and landings it would need (verify_stop_paths): refused
+// too if one of them cannot be flown.
 bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, double duration_s, double rate_hz,
                          const std::string& what) {
   const TrajectoryVerdict v = verify_trajectory(cfg.model, trajectory, duration_s, 1.0 / rate_hz);
@@ -56,10 +61,20 @@ bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, dou
   st.landing_speed_mps = cfg.safety.landing_speed_mps;
   st.workspace_margin_m = cfg.safety.workspace_margin_m;
   st.tension_floor_N = std::min(st.tension_floor_N, cfg.model.tension_min_N);
+  st.force_shortfall_max_N = kStopForceShortfallMax * cfg.model.mass_kg * cfg.model.gravity_mps2;
   const TrajectoryVerdict sv = verify_stop_paths(cfg.model, st, trajectory, duration_s, 0.01);
-  if (!sv.ok)
-    std::fprintf(stderr, "winchctl: warning: %s: not every stop from this path can be flown: %s\n", what.c_str(),
-                 sv.message.c_str());
+  if (!sv.ok) {
+    std::fprintf(stderr,
+                 "winchctl: %s: trajectory refused before any motion: not every stop from it can be flown: %s\n",
+                 what.c_str(), sv.message.c_str());
+    return false;
+  }
+  if (sv.max_force_shortfall_N > 0.0)
+    std::printf(
+        "stop paths: every stop can be flown; the hardest misses m (a + g) by %.3f N (%.1f %% of the weight; "
+        "at most %.0f %%), on a stop from t = %.3f s\n",
+        sv.max_force_shortfall_N, 100.0 * sv.max_force_shortfall_N / (cfg.model.mass_kg * cfg.model.gravity_mps2),
+        100.0 * kStopForceShortfallMax, sv.max_force_shortfall_time_s);
   return true;
 }
 

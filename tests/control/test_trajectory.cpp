@@ -524,6 +524,108 @@ TEST(StopProfile, PlanAndSampleAllocateNothing) {
   EXPECT_TRUE(s.p_WD_m.allFinite());
 }
 
+// -------------------------------------------------------------- PathStop
+
+TEST(PathStop, StartsOnTheTrajectoryStaysOnItsPathAndEndsAtRestHalfItsDurationOn) {
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  const double t0 = 6.03;  // at speed, in a bend
+  PathStop stop;
+  stop.plan(paper, t0, 5.0, 0.2);
+  const double T = stop.duration_s();
+  const TrajectorySample from = paper.sample(t0), s0 = stop.sample(0.0);
+  EXPECT_TRUE(CompareMatrices(s0.p_WD_m, from.p_WD_m, 1e-12));
+  EXPECT_TRUE(CompareMatrices(s0.v_WD_mps, from.v_WD_mps, 1e-12));
+  EXPECT_TRUE(CompareMatrices(s0.a_WD_mps2, from.a_WD_mps2, 1e-12));
+  EXPECT_DOUBLE_EQ(stop.rest_time_s(), t0 + T / 2);
+  EXPECT_TRUE(CompareMatrices(stop.rest_point_m(), paper.sample(t0 + T / 2).p_WD_m, 1e-12));
+  // Every sample lies on the path between t0 and the rest time (the path
+  // sampled every 0.1 ms, at most 0.18 mm apart at 3.6 m/s), moving forward
+  // along it, and no faster than the path itself there.
+  std::vector<double> taus;
+  std::vector<TrajectorySample> path;
+  for (double tau = t0; tau <= t0 + T / 2 + 1e-4; tau += 1e-4) {
+    taus.push_back(tau);
+    path.push_back(paper.sample(tau));
+  }
+  std::size_t last = 0;
+  for (int i = 1; i <= 500; ++i) {
+    const TrajectorySample s = stop.sample(T * i / 500);
+    std::size_t nearest = 0;
+    double d_min = 1e30;
+    for (std::size_t k = 0; k < path.size(); ++k) {
+      const double d = (path[k].p_WD_m - s.p_WD_m).norm();
+      if (d < d_min) d_min = d, nearest = k;
+    }
+    EXPECT_LT(d_min, 0.2e-3) << i;
+    EXPECT_GE(nearest + 1, last) << i;  // forward (within a sample)
+    last = nearest;
+    EXPECT_LE(s.v_WD_mps.norm(), path[nearest].v_WD_mps.norm() + 0.05) << i;
+  }
+  EXPECT_GT(taus[last], t0 + T / 2 - 1e-3);  // it got to the rest point
+  for (double u : {T, T + 1.0}) {
+    const TrajectorySample e = stop.sample(u);
+    EXPECT_TRUE(CompareMatrices(e.p_WD_m, stop.rest_point_m(), 1e-12)) << u;
+    EXPECT_EQ(e.v_WD_mps.norm(), 0.0) << u;
+    EXPECT_EQ(e.a_WD_mps2.norm(), 0.0) << u;
+  }
+  // Continuous at the end: just before T, almost at rest.
+  const TrajectorySample almost = stop.sample(T - 1e-6);
+  EXPECT_LT(almost.v_WD_mps.norm(), 1e-6);
+  EXPECT_LT(almost.a_WD_mps2.norm(), 1e-3);
+}
+
+TEST(PathStop, TheSlowingAddsAtMostTheDecelerationToThePathsOwnAcceleration) {
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  for (double t0 : {0.0, 1.05, 2.0, 6.03}) {
+    PathStop stop;
+    stop.plan(paper, t0, 5.0, 0.2);
+    const double T = stop.duration_s();
+    EXPECT_GE(T, 1.5 * paper.sample(t0).v_WD_mps.norm() / 5.0 - 1e-12) << t0;
+    double added_max = 0.0;
+    const int n = 1000;
+    for (int i = 0; i <= n; ++i) {
+      const double u = T * i / n, x = u / T;
+      const double rate = 1.0 - x * x * (3.0 - 2.0 * x);
+      const double tau = t0 + u - T * x * x * x * (1.0 - 0.5 * x);
+      const TrajectorySample p = paper.sample(tau), s = stop.sample(u);
+      // What the slowing adds to the path's own (scaled) acceleration.
+      added_max = std::max(added_max, (s.a_WD_mps2 - p.a_WD_mps2 * rate * rate).norm());
+      EXPECT_TRUE(CompareMatrices(s.v_WD_mps, p.v_WD_mps * rate, 1e-9)) << t0 << " " << u;
+    }
+    EXPECT_LE(added_max, 5.0 + 1e-9) << t0;
+  }
+}
+
+TEST(PathStop, AtRestOnTheTrajectoryItTakesTheMinimumDurationAndSurvivesBadLimits) {
+  const QuinticTrajectory move(0.0, 2.0, TrajectorySample{}, [] {
+    TrajectorySample s;
+    s.p_WD_m = Vec3(1.0, 0.5, 1.0);
+    return s;
+  }());
+  PathStop stop;
+  stop.plan(move, 5.0, 5.0, 0.2);  // after the move ended: at rest
+  EXPECT_DOUBLE_EQ(stop.duration_s(), 0.2);
+  EXPECT_TRUE(CompareMatrices(stop.rest_point_m(), Vec3(1.0, 0.5, 1.0), 1e-12));
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  for (double bad : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    stop.plan(paper, 1.0, bad, 0.3);
+    EXPECT_DOUBLE_EQ(stop.duration_s(), 0.3) << bad;
+    EXPECT_TRUE(stop.sample(0.1).p_WD_m.allFinite()) << bad;
+  }
+  PathStop unplanned;
+  EXPECT_TRUE(unplanned.sample(0.5).p_WD_m.allFinite());
+}
+
+TEST(PathStop, PlanAndSampleAllocateNothing) {
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  PathStop stop;
+  cdpr::testing::AllocationWindow window;
+  stop.plan(paper, 3.0, 5.0, 0.2);
+  const TrajectorySample s = stop.sample(0.3);
+  EXPECT_EQ(window.stop(), 0);
+  EXPECT_TRUE(s.p_WD_m.allFinite());
+}
+
 TEST(MoveProfile, GoesFromRestToRestWithinThePeakSpeed) {
   MoveProfile move;
   const Vec3 a(1.0, 2.0, 1.5), b(0.0, 0.0, 0.0);

@@ -384,48 +384,58 @@ TEST(VerifyStopPaths, EveryStopAndLandingFromAPickAndPlaceMoveIsFlyable) {
   EXPECT_EQ(v.samples, 301 * 2 * 2 * 16);  // instants x (normal, fault) x (stop, landing) x samples
 }
 
-// A finding, kept as a test: at its corner (x, y) -> (3, 2) the paper's
-// sinusoid accelerates back toward the centre about as hard as four cables
-// can pull there; a stop planned from t = 1.05 s (continuous in acceleration,
-// so it starts with that pull and then changes it) would need cable 2 to
-// push. The trajectory itself is feasible (verify_trajectory passes it).
-TEST(VerifyStopPaths, StopsFromThePaperSinusoidWouldNeedACableToPush) {
+// A finding, kept as a test: sideways, four cables from z = 1 m to pulleys
+// 4 m higher decelerate the 1 kg grab by about 13 m/s^2 at most, and less
+// at the paper sinusoid's bends. Stopping along its path at the default
+// fault deceleration (15 m/s^2) misses the force it needs by several
+// newtons; at 5 m/s^2 (config/paper.yaml's fault_stop_decel_mps2) the
+// hardest stop misses it by 0.16 N, within 5 % of the weight. The trajectory
+// itself is feasible (verify_trajectory passes it).
+TEST(VerifyStopPaths, StopsAlongThePaperSinusoidAreFlyableAtFiveMetresPerSecondSquaredButNotAtFifteen) {
   const RigModel m = paper_rig();
   const SinusoidTrajectory paper = SinusoidTrajectory::paper();
   ASSERT_TRUE(verify_trajectory(m, paper, 20.0, 1e-3).ok);
-  // With the default fault deceleration (15 m/s^2) the very first fault
-  // stop already needs a pushing cable: sideways, four cables from z = 1 m to
-  // pulleys 4 m higher decelerate the grab by about 13 m/s^2 at most.
-  const TrajectoryVerdict v15 = verify_stop_paths(m, paper_stop_settings(), paper, 20.0, 0.01);
-  ASSERT_FALSE(v15.ok);
-  EXPECT_EQ(v15.first_bad_time_s, 0.0);
-  EXPECT_NE(v15.message.find("fault stop"), std::string::npos) << v15.message;
   StopPathSettings st = paper_stop_settings();
-  st.fault_stop_decel_mps2 = 10.0;
-  const TrajectoryVerdict v = verify_stop_paths(m, st, paper, 20.0, 0.01);
-  ASSERT_FALSE(v.ok);
-  EXPECT_EQ(v.reason, V::kTensionInfeasible);
-  EXPECT_NEAR(v.first_bad_time_s, 1.05, 0.03);
-  EXPECT_LT(v.value, 0.01);
-  EXPECT_NE(v.message.find("normal stop"), std::string::npos) << v.message;
+  st.force_shortfall_max_N = 0.05 * m.mass_kg * m.gravity_mps2;
+  const TrajectoryVerdict v15 = verify_stop_paths(m, st, paper, 20.0, 0.01);
+  ASSERT_FALSE(v15.ok);
+  EXPECT_EQ(v15.reason, V::kTensionInfeasible);
+  EXPECT_NE(v15.message.find("fault stop along the path"), std::string::npos) << v15.message;
+  EXPECT_NE(v15.message.find("misses it by"), std::string::npos) << v15.message;
+
+  st.fault_stop_decel_mps2 = 5.0;
+  const TrajectoryVerdict v5 = verify_stop_paths(m, st, paper, 20.0, 0.01);
+  EXPECT_TRUE(v5.ok) << v5.message;
+  EXPECT_GT(v5.max_force_shortfall_N, 0.05);  // not every stop is exactly reachable...
+  EXPECT_LT(v5.max_force_shortfall_N, 0.2);   // ...but close: 0.16 N of 9.8 N
+  // Without the tolerance the same stops are refused, at a bend.
+  st.force_shortfall_max_N = 0.0;
+  const TrajectoryVerdict strict = verify_stop_paths(m, st, paper, 20.0, 0.01);
+  ASSERT_FALSE(strict.ok);
+  EXPECT_EQ(strict.reason, V::kTensionInfeasible);
+  EXPECT_EQ(strict.max_force_shortfall_N, 0.0);  // none tolerated
 }
 
-TEST(VerifyStopPaths, AFastRunAtTheWorkspaceWallIsRefusedBecauseItsStopWouldLeaveTheBox) {
+TEST(VerifyStopPaths, AStopFromTheLastCheckedInstantFollowsThePathOnAndIsRefusedWhereThatLeavesTheBox) {
   const RigModel m = paper_rig();
-  // Home to x = 3.5 m in 1.6 s: peak 4.1 m/s at x = 1.75 m. Every point is
-  // inside the box (x <= 4 m), but a 5 m/s^2 stop from t = 0.73 s (x ~ 0.9 m,
-  // 4 m/s) travels 0.75 v^2 / a = 2.4 m... and ends beyond x = 4.1 m.
-  const QuinticTrajectory run(0.0, 1.6, at_rest(m.p_WHome), at_rest(Vec3(3.5, 0.0, 1.0)));
-  ASSERT_TRUE(verify_trajectory(m, run, 1.6, 1e-3).ok);
+  // Home towards x = 6 m (beyond the box's x <= 4 m) in 3 s, flown for 1.5 s
+  // only: up to x = 3 m at 3.75 m/s, inside the box. A stop along the path
+  // from there (5 m/s^2, T = 1.125 s) carries on along it by T / 2 in path
+  // time, to x = 4.9 m.
+  const QuinticTrajectory run(0.0, 3.0, at_rest(m.p_WHome), at_rest(Vec3(6.0, 0.0, 1.0)));
+  ASSERT_TRUE(verify_trajectory(m, run, 1.5, 1e-3).ok);
   StopPathSettings st = paper_stop_settings();
-  st.fault_stop_decel_mps2 = 10.0;  // within what the cables can do sideways here (~13 m/s^2)
-  const TrajectoryVerdict v = verify_stop_paths(m, st, run, 1.6, 0.01);
+  st.fault_stop_decel_mps2 = 5.0;
+  const TrajectoryVerdict v = verify_stop_paths(m, st, run, 1.5, 0.01);
   ASSERT_FALSE(v.ok);
   EXPECT_EQ(v.reason, V::kOutsideWorkspace) << v.message;
   EXPECT_EQ(v.axis, 0);
   EXPECT_DOUBLE_EQ(v.limit, 4.1);  // the box grown by the 0.1 m margin
-  EXPECT_NEAR(v.first_bad_time_s, 0.73, 0.02);
-  EXPECT_NE(v.message.find("normal stop"), std::string::npos) << v.message;
+  EXPECT_GT(v.first_bad_time_s, 1.0);
+  EXPECT_NE(v.message.find("stop along the path"), std::string::npos) << v.message;
+  // Flown to its end instead, every stop from it stays on the path inside the box.
+  const QuinticTrajectory inside(0.0, 3.0, at_rest(m.p_WHome), at_rest(Vec3(3.5, 0.0, 1.0)));
+  EXPECT_TRUE(verify_stop_paths(m, st, inside, 3.0, 0.01).ok);
 }
 
 TEST(VerifyStopPaths, AFaultStopTooHardForTheTensionBoxIsRefusedNamingTheCable) {

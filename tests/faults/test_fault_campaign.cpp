@@ -120,10 +120,11 @@ void expect_complete_log(const Case& c) {
 // Fault time: a fault injected on the rig at `at_s` rig time (rig time ~
 // firmware time here: both start together).
 constexpr double kInject_s = 5.0;  // tracking (which begins at ~1.3 s) at speed
-// Stated bounds (docs/safety.md): a stop at fault_stop_decel (15 m/s^2) from
-// the paper's 3.5 m/s travels 0.75 v^2 / a = 0.61 m; a grab braked at that
-// speed swings by at most about 1 m.
-constexpr double kStopTravelBound_m = 0.7;
+// Stated bounds (docs/safety.md): a stop along the path at fault_stop_decel
+// (config/paper.yaml: 5 m/s^2) from the paper's peak 3.6 m/s covers at most
+// 0.75 v^2 / a = 1.94 m of path (the distance from where it started is less
+// in a bend); a grab braked at that speed swings by at most about 1 m.
+constexpr double kStopTravelBound_m = 0.75 * 3.6 * 3.6 / 5.0 + 0.05;
 constexpr double kBrakedSwingBound_m = 1.2;
 
 TEST(FaultCampaign, NormalEndHoldsThenLandsAtTheLandingPoseAndStops) {

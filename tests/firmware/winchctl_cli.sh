@@ -71,6 +71,17 @@ expect_refusal "a trajectory with non-increasing time" "nonmonotonic.csv" --conf
 
 expect_refusal "paper-smooth on a rig whose speed limit it breaks" "trajectory refused before any motion" \
   --config config/realistic.yaml --sim --scenario paper-smooth
+# The paper rig cannot stop at 15 m/s^2 along its sinusoid (docs/safety.md,
+# "The stops it would fly"): refused before any motion, naming the stop.
+sed 's/^  fault_stop_decel_mps2: .*/  fault_stop_decel_mps2: 15.0/' config/paper.yaml > "$out/hard_stop.yaml"
+expect_refusal "paper-smooth on the paper rig with 15 m/s^2 fault stops" \
+  "not every stop from it can be flown: t = .* a fault stop along the path from here (15 m/s^2)" \
+  --config "$out/hard_stop.yaml" --gains config/gains/tuned.yaml --sim --scenario paper-smooth
+check "the refused run sent nothing (no bus report)" bash -c "! grep -q 'frames sent' '$out/refusal.txt'"
+"$winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --sim --scenario paper-smooth --duration 20 \
+  > "$out/stops.txt" 2>&1
+check "paper-smooth at 5 m/s^2: accepted, and the hardest stop's shortfall is printed" \
+  grep -q "stop paths: every stop can be flown; the hardest misses" "$out/stops.txt"
 
 if [ $fails -ne 0 ]; then echo "$fails check(s) failed"; exit 1; fi
 echo "all passed"
