@@ -112,8 +112,9 @@ struct FirmwareSettings {
   CycleSettings cycle{};
   double tracking_duration_s = 20.0;  // TRACKING time before HOLDING
   double hold_s = 1.0;                // HOLDING time at rest before STOPPED
-  // Entering HOLDING from a moving reference: a smooth stop (StopProfile)
-  // with at most this deceleration, taking at least stop_min_s.
+  // Entering HOLDING from a moving reference: a smooth stop along the
+  // trajectory's path (PathStop) slowing by at most this deceleration,
+  // taking at least stop_min_s.
   double stop_decel_mps2 = 5.0;
   double stop_min_s = 0.2;
   double boot_timeout_s = 3.0;

@@ -35,11 +35,6 @@ using namespace cdpr;
 
 namespace {
 
-// A stop may miss the force it wants by this fraction of the grab's weight
-// where the cables cannot reach it (the deceleration is then off by at most
-// this many g; docs/safety.md, "The stops it would fly").
-constexpr double kStopForceShortfallMax = 0.05;
-
 // Before any motion: the whole path against the workspace, the pulleys'
 // hull, the speed and acceleration limits and tension feasibility, at the
 // control period. Prints the first offending time and reason; false: refuse.
@@ -61,7 +56,7 @@ bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, dou
   st.landing_speed_mps = cfg.safety.landing_speed_mps;
   st.workspace_margin_m = cfg.safety.workspace_margin_m;
   st.tension_floor_N = std::min(st.tension_floor_N, cfg.model.tension_min_N);
-  st.force_shortfall_max_N = kStopForceShortfallMax * cfg.model.mass_kg * cfg.model.gravity_mps2;
+  st.force_shortfall_max_N = cfg.safety.stop_force_tolerance * cfg.model.mass_kg * cfg.model.gravity_mps2;
   const TrajectoryVerdict sv = verify_stop_paths(cfg.model, st, trajectory, duration_s, 0.01);
   if (!sv.ok) {
     std::fprintf(stderr,
@@ -74,7 +69,7 @@ bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, dou
         "stop paths: every stop can be flown; the hardest misses m (a + g) by %.3f N (%.1f %% of the weight; "
         "at most %.0f %%), on a stop from t = %.3f s\n",
         sv.max_force_shortfall_N, 100.0 * sv.max_force_shortfall_N / (cfg.model.mass_kg * cfg.model.gravity_mps2),
-        100.0 * kStopForceShortfallMax, sv.max_force_shortfall_time_s);
+        100.0 * cfg.safety.stop_force_tolerance, sv.max_force_shortfall_time_s);
   return true;
 }
 

@@ -574,6 +574,7 @@ void read_safety(Reader& r, const YAML::Node& n, const std::string& path, Safety
          {"unload_s", r.num(s.unload_s, in_oc(0, 60))},
          {"fault_hold_s", r.num(s.fault_hold_s, ge(0))},
          {"fault_stop_decel_mps2", r.num(s.fault_stop_decel_mps2, gt(0))},
+         {"stop_force_tolerance", r.num(s.stop_force_tolerance, in_cc(0, 1))},
          {"open_loop_hold_s", r.num(s.open_loop_hold_s, ge(0))},
          {"encoder_bridge_cycles", r.integer_into(s.encoder_bridge_cycles, in_cc(0, 10000))},
          {"infeasible_max_s", r.num(s.infeasible_max_s, ge(0))},

@@ -82,6 +82,10 @@ struct SafetyConfig {
   // A fault with trustworthy feedback stops the reference at this
   // deceleration (the end of a trajectory uses the gentler 5 m/s^2).
   double fault_stop_decel_mps2 = 15.0;
+  // Before motion (winchctl): a stop may miss the force m (a + g) it wants
+  // by at most this fraction of the grab's weight where the cables cannot
+  // reach it (its deceleration then errs by at most this many g).
+  double stop_force_tolerance = 0.05;
   int encoder_bridge_cycles = 20;      // missing estimates bridged by prediction this many periods, then FAULT
   double infeasible_max_s = 0.25;      // tensions infeasible (saturated) longer than this while TRACKING: FAULT
   double workspace_margin_m = 0.1;     // FK estimate outside the workspace box by more: FAULT

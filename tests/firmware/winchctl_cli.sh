@@ -78,6 +78,13 @@ expect_refusal "paper-smooth on the paper rig with 15 m/s^2 fault stops" \
   "not every stop from it can be flown: t = .* a fault stop along the path from here (15 m/s^2)" \
   --config "$out/hard_stop.yaml" --gains config/gains/tuned.yaml --sim --scenario paper-smooth
 check "the refused run sent nothing (no bus report)" bash -c "! grep -q 'frames sent' '$out/refusal.txt'"
+sed 's/^safety:$/safety:\n  stop_force_tolerance: 0.0/' config/paper.yaml > "$out/strict_stops.yaml"
+expect_refusal "paper-smooth with no tolerance for a stop's force shortfall" \
+  "the closest reachable force misses it by .* > 0 N" \
+  --config "$out/strict_stops.yaml" --gains config/gains/tuned.yaml --sim --scenario paper-smooth
+"$winchctl" --config config/realistic.yaml --sim --trajectory config/trajectories/realistic_loop.csv --duration 16 \
+  > "$out/realistic_stops.txt" 2>&1
+check "realistic_loop.csv on realistic.yaml: its stops at the default 15 m/s^2 pass" test $? -eq 0
 "$winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --sim --scenario paper-smooth --duration 20 \
   > "$out/stops.txt" 2>&1
 check "paper-smooth at 5 m/s^2: accepted, and the hardest stop's shortfall is printed" \

@@ -280,6 +280,7 @@ TEST(RigConfig, SafetySectionBrakesAndFloorAreRead) {
                                                   "  encoder_bridge_cycles: 7\n"
                                                   "  open_loop_hold_s: 0.2\n"
                                                   "  rx_overflow_max: 5\n"
+                                                  "  stop_force_tolerance: 0.1\n"
                                                   "sim:\n"
                                                   "  floor_z_m: -0.25\n"),
                                          "safety.yaml");
@@ -289,6 +290,7 @@ TEST(RigConfig, SafetySectionBrakesAndFloorAreRead) {
   EXPECT_EQ(cfg.safety.encoder_bridge_cycles, 7);
   EXPECT_EQ(cfg.safety.open_loop_hold_s, 0.2);
   EXPECT_EQ(cfg.safety.rx_overflow_max, 5u);
+  EXPECT_EQ(cfg.safety.stop_force_tolerance, 0.1);
   EXPECT_EQ(cfg.sim.floor_z_m, -0.25);
   EXPECT_TRUE(cfg.model.winch[0].brake);
   EXPECT_FALSE(cfg.model.winch[1].brake);
@@ -308,6 +310,8 @@ TEST(RigConfig, SafetyValuesOutOfRangeAreRefusedNamingTheKey) {
       {"safety:\n  speed_margin: 0.5\n", "safety.speed_margin"},
       {"safety:\n  encoder_bridge_cycles: -1\n", "safety.encoder_bridge_cycles"},
       {"safety:\n  overrun_periods: 0\n", "safety.overrun_periods"},
+      {"safety:\n  stop_force_tolerance: -0.01\n", "safety.stop_force_tolerance"},
+      {"safety:\n  stop_force_tolerance: 1.5\n", "safety.stop_force_tolerance"},
       {"safety:\n  landing_m: [0, 0]\n", "safety.landing_m"},
       {"safety:\n  unknown_key: 1\n", "safety.unknown_key"},
   };
