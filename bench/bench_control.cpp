@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <string>
 #include <vector>
 
 #include "control/cycle.hpp"
@@ -115,6 +116,51 @@ void BM_TensionDistribution_Infeasible(benchmark::State& state) {
 BENCHMARK(BM_ForwardKinematics);
 BENCHMARK(BM_TensionDistribution_Feasible);
 BENCHMARK(BM_TensionDistribution_Infeasible);
+
+// Planning a stop, done once in the period a stop starts (HOLDING,
+// FAULT_HOLD): the straight StopProfile against the PathStop, which samples
+// the path ahead (up to 4 rounds of 16) on the paper sinusoid and on a
+// waypoint spline; then one sample of each (every period of the stop).
+void BM_StopPlan_Straight(benchmark::State& state) {
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  const TrajectorySample from = paper.sample(6.03);
+  StopProfile stop;
+  for (auto _ : state) {
+    stop.plan(from, 5.0, 0.2);
+    benchmark::DoNotOptimize(stop.duration_s());
+  }
+}
+void BM_StopPlan_PathSinusoid(benchmark::State& state) {
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  PathStop stop;
+  for (auto _ : state) {
+    stop.plan(paper, 6.03, 5.0, 0.2);
+    benchmark::DoNotOptimize(stop.duration_s());
+  }
+}
+void BM_StopPlan_PathWaypoints(benchmark::State& state) {
+  const RigModel model = paper_rig();
+  const Scenario sc = make_scenario("csv", model, std::string(CDPR_SOURCE_DIR) + "/config/trajectories/square.csv");
+  PathStop stop;
+  for (auto _ : state) {
+    stop.plan(*sc.trajectory, 6.0, 5.0, 0.2);
+    benchmark::DoNotOptimize(stop.duration_s());
+  }
+}
+void BM_StopSample_Path(benchmark::State& state) {
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  PathStop stop;
+  stop.plan(paper, 6.03, 5.0, 0.2);
+  double u = 0.0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(stop.sample(u));
+    u = u > 1.0 ? 0.0 : u + 1e-3;
+  }
+}
+BENCHMARK(BM_StopPlan_Straight);
+BENCHMARK(BM_StopPlan_PathSinusoid);
+BENCHMARK(BM_StopPlan_PathWaypoints);
+BENCHMARK(BM_StopSample_Path);
 
 }  // namespace
 }  // namespace cdpr

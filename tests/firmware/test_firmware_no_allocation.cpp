@@ -20,7 +20,8 @@ void end(void* w) { (void)static_cast<cdpr::testing::AllocationWindow*>(w)->stop
 
 bool push_row(void* log, const SimLogRow& row) { return static_cast<TelemetryLog<SimLogRow>*>(log)->push_wait(row); }
 
-long allocations_in_loop(PlantKind plant, const RigFaults& faults, TelemetryLog<SimLogRow>* log = nullptr) {
+long allocations_in_loop(PlantKind plant, const RigFaults& faults, TelemetryLog<SimLogRow>* log = nullptr,
+                         const FirmwareSideFaults& firmware_faults = {}) {
   RigConfig cfg = load_rig_config(std::filesystem::path(CDPR_SOURCE_DIR) / "config/paper.yaml");
   const Scenario sc = make_scenario("paper-smooth", cfg.model);
   cdpr::testing::AllocationWindow window;
@@ -28,6 +29,7 @@ long allocations_in_loop(PlantKind plant, const RigFaults& faults, TelemetryLog<
   FirmwareSimOptions opt;
   opt.plant = plant;
   opt.faults = faults;
+  opt.firmware_faults = firmware_faults;
   opt.firmware.tracking_duration_s = 3.0;
   opt.keep_log = true;
   opt.on_loop_begin = &begin;
@@ -64,6 +66,15 @@ TEST(FirmwareLoop, AllocatesNothingThroughAFault) {
   f.error_axis = 3;
   f.error_at_s = 2.5;
   EXPECT_EQ(allocations_in_loop(PlantKind::kIdeal, f), 0);
+}
+
+TEST(FirmwareLoop, AllocatesNothingThroughATrustedFaultsStopAlongThePathAndItsLanding) {
+  // 20 overruns in a row while tracking at speed: FAULT_HOLD plans a PathStop
+  // (it samples the trajectory ahead), then LANDING and the unload.
+  FirmwareSideFaults ff;
+  ff.overrun_from_s = 2.5;
+  ff.overrun_until_s = 2.6;
+  EXPECT_EQ(allocations_in_loop(PlantKind::kIdeal, {}, nullptr, ff), 0);
 }
 
 }  // namespace
