@@ -346,8 +346,8 @@ TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSetting
       st.landing_m.allFinite() && st.landing_speed_mps > 0.0 && std::isfinite(st.landing_speed_mps) &&
       std::isfinite(st.landing_min_s) && st.landing_min_s >= 0.0 && std::isfinite(st.workspace_margin_m) &&
       st.workspace_margin_m >= 0.0 && st.samples_per_path >= 2 && st.samples_per_path <= 1000 &&
-      st.tension_floor_N > 0.0 && st.tension_floor_N <= model.tension_min_N &&
-      std::isfinite(st.force_shortfall_max_N) && st.force_shortfall_max_N >= 0.0;
+      std::isfinite(st.force_shortfall_max_N) && st.force_shortfall_max_N >= 0.0 && std::isfinite(st.vertical_weight) &&
+      st.vertical_weight > 0.0;
   if (!std::isfinite(duration_s) || !(duration_s >= 0.0) || !std::isfinite(step_s) || !(step_s > 0.0) ||
       !(duration_s / step_s <= 1e7) || !settings_ok) {
     verdict.ok = false;
@@ -356,8 +356,11 @@ TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSetting
         format("cannot verify the stop paths: duration %g s, step %g s, or the stop settings", duration_s, step_s);
     return verdict;
   }
-  const PointBounds bounds = make_bounds(model, st.workspace_margin_m, st.tension_floor_N,
-                                         "the workspace grown by its margin", "the stop's tension floor");
+  // The cycle's own tension settings: the shortfall is that of the force it
+  // would fly.
+  PointBounds bounds = make_bounds(model, st.workspace_margin_m, model.tension_min_N,
+                                   "the workspace grown by its margin", "tension min");
+  bounds.tension.vertical_weight = st.vertical_weight;
   // One instant of a path; false (verdict filled in) on a violation.
   auto check = [&](double t, const TrajectorySample& s, const std::string& path, double along_s) -> bool {
     PointFault f;

@@ -67,7 +67,7 @@ struct TrajectoryVerdict {
   double min_tension_N = 0.0;
   // verify_stop_paths: the largest |force wanted - force reachable| over the
   // checked samples (within force_shortfall_max_N), N, and the trajectory
-  // instant of the stop it occurs on.
+  // instant of the stop it occurs on (on the stop or on the landing after it).
   double max_force_shortfall_N = 0.0;
   double max_force_shortfall_time_s = 0.0;
   std::string message;  // "" when ok, else e.g. "t = 3.210 s: cable 2 would need 1204 N > tension max 1000 N ..."
@@ -103,15 +103,13 @@ struct StopPathSettings {
   // The workspace box may be left by at most this much on a stop (the
   // workspace fault's margin): a stop cannot be shortened after the fact.
   double workspace_margin_m = 0.1;
-  // A stop may let a cable's tension fall to this floor instead of the
-  // model's tension_min_N (the law's tautness margin for tracking): cables
-  // only pull, and a stop is brief. Must be > 0 and <= tension_min_N.
-  double tension_floor_N = 0.01;
-  // Where no tension distribution reaches m (a + g), the cycle flies the
-  // closest force it can (the clamped distribution): a stop may miss the
+  // Where no tensions in [tension_min_N, tension_max_N] reach m (a + g), the
+  // cycle flies the closest force its distribution finds (vertical_weight:
+  // CycleSettings' priority of the vertical component): a stop may miss the
   // wanted force by at most this much, N (its deceleration is then off by
   // at most force_shortfall_max_N / m). 0: every instant must be feasible.
   double force_shortfall_max_N = 0.0;
+  double vertical_weight = 100.0;
   int samples_per_path = 16;  // instants checked along each stop and each landing (>= 2)
 };
 
@@ -119,8 +117,8 @@ struct StopPathSettings {
 // those paths, sampled at samples_per_path instants, must stay strictly below
 // the pulleys and inside their quadrilateral, inside the workspace box grown
 // by workspace_margin_m, and have a feasible tension distribution for
-// m (a + g) as verify_trajectory(), with tension_floor_N for the lower bound,
-// or come within force_shortfall_max_N of it. Speed and acceleration limits
+// m (a + g) as verify_trajectory() (the cycle's tension bounds), or the
+// cycle's closest force must come within force_shortfall_max_N of it. Speed and acceleration limits
 // are not applied (a stop only slows down; its deceleration is the setting's).
 // The verdict's time is the trajectory instant the stop starts from; the
 // message says which path failed and where along it. Start-up only (formats

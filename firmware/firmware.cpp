@@ -408,7 +408,9 @@ void Firmware::open_loop(const Vec4& tension_N) noexcept {
 void Firmware::plan_stop(double decel_mps2) noexcept {
   stop_on_path_ = state_ == FirmwareState::kTracking;
   if (stop_on_path_) {
-    path_stop_.plan(trajectory_, telemetry_.tracking_t_s, decel_mps2, settings_.stop_min_s);
+    // Before the first TRACKING period's control step (a fault raised at its
+    // start) no reference has been flown yet: the path from its start.
+    path_stop_.plan(trajectory_, std::max(0.0, telemetry_.tracking_t_s), decel_mps2, settings_.stop_min_s);
   } else {
     line_stop_.plan(telemetry_.cycle.reference, decel_mps2, settings_.stop_min_s);
   }

@@ -69,13 +69,17 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
     std::int64_t missed = 0;
     if (!opt.realtime) overran = false;
     const FirmwareSideFaults& ff = opt.firmware_faults;
-    if (!opt.realtime && !stalled && ff.stall_at_s >= 0.0 && deadline_ns - t0_ns >= std::llround(ff.stall_at_s * 1e9)) {
+    if (!opt.realtime && !stalled && ff.stall_at_s >= 0.0 && std::isfinite(ff.stall_s) && ff.stall_s > 0.0 &&
+        deadline_ns - t0_ns >= std::llround(ff.stall_at_s * 1e9)) {
       // The drives are hardware of their own: they run on, period by
       // period, while the firmware sleeps (their watchdogs expire on time,
       // and their frames queue up for the firmware).
       stalled = true;
       const std::int64_t skipped = std::llround(ff.stall_s * 1e9) / dt_ns;
-      for (std::int64_t m = 0; m < skipped; ++m) rig.step(deadline_ns + m * dt_ns, dt_s);
+      for (std::int64_t m = 0; m < skipped; ++m) {
+        clock.sleep_until(deadline_ns + m * dt_ns);  // the bus stamps their frames at their own periods
+        rig.step(deadline_ns + m * dt_ns, dt_s);
+      }
       overran = skipped > 0;
       res.timing.overruns += static_cast<long>(skipped);
       slot += skipped;

@@ -55,7 +55,7 @@ bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, dou
   st.landing_m = landing_pose_m(cfg);
   st.landing_speed_mps = cfg.safety.landing_speed_mps;
   st.workspace_margin_m = cfg.safety.workspace_margin_m;
-  st.tension_floor_N = std::min(st.tension_floor_N, cfg.model.tension_min_N);
+  st.vertical_weight = fw_defaults.cycle.vertical_weight;
   st.force_shortfall_max_N = cfg.safety.stop_force_tolerance * cfg.model.mass_kg * cfg.model.gravity_mps2;
   const TrajectoryVerdict sv = verify_stop_paths(cfg.model, st, trajectory, duration_s, 0.01);
   if (!sv.ok) {
@@ -67,7 +67,7 @@ bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, dou
   if (sv.max_force_shortfall_N > 0.0)
     std::printf(
         "stop paths: every stop can be flown; the hardest misses m (a + g) by %.3f N (%.1f %% of the weight; "
-        "at most %.0f %%), on a stop from t = %.3f s\n",
+        "at most %.0f %%), on a stop (or the landing after it) from t = %.3f s\n",
         sv.max_force_shortfall_N, 100.0 * sv.max_force_shortfall_N / (cfg.model.mass_kg * cfg.model.gravity_mps2),
         100.0 * cfg.safety.stop_force_tolerance, sv.max_force_shortfall_time_s);
   return true;

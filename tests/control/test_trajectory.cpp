@@ -596,6 +596,23 @@ TEST(PathStop, TheSlowingAddsAtMostTheDecelerationToThePathsOwnAcceleration) {
   }
 }
 
+TEST(PathStop, VelocityAndAccelerationAreTheDerivativesOfItsPositionUpToTheEnd) {
+  // Central differences of the samples themselves (not of the formula).
+  const SinusoidTrajectory paper = SinusoidTrajectory::paper();
+  PathStop stop;
+  stop.plan(paper, 6.03, 5.0, 0.2);
+  const double T = stop.duration_s(), h = 1e-5;
+  for (double u = h; u < T - h; u += T / 97) {
+    const TrajectorySample a = stop.sample(u - h), b = stop.sample(u), c = stop.sample(u + h);
+    EXPECT_TRUE(CompareMatrices((c.p_WD_m - a.p_WD_m) / (2 * h), b.v_WD_mps, 1e-6)) << u;
+    EXPECT_TRUE(CompareMatrices((c.v_WD_mps - a.v_WD_mps) / (2 * h), b.a_WD_mps2, 1e-4)) << u;
+  }
+  // Position and velocity run continuously into the rest point.
+  const TrajectorySample end = stop.sample(T - 1e-7);
+  EXPECT_TRUE(CompareMatrices(end.p_WD_m, stop.rest_point_m(), 1e-9));
+  EXPECT_LT(end.v_WD_mps.norm(), 1e-9);
+}
+
 TEST(PathStop, AtRestOnTheTrajectoryItTakesTheMinimumDurationAndSurvivesBadLimits) {
   const QuinticTrajectory move(0.0, 2.0, TrajectorySample{}, [] {
     TrajectorySample s;

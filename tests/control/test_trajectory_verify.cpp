@@ -389,7 +389,8 @@ TEST(VerifyStopPaths, EveryStopAndLandingFromAPickAndPlaceMoveIsFlyable) {
 // at the paper sinusoid's bends. Stopping along its path at the default
 // fault deceleration (15 m/s^2) misses the force it needs by several
 // newtons; at 5 m/s^2 (config/paper.yaml's fault_stop_decel_mps2) the
-// hardest stop misses it by 0.16 N, within 5 % of the weight. The trajectory
+// hardest stop misses it by 0.28 N with the cycle's own distribution, within
+// 5 % of the weight. The trajectory
 // itself is feasible (verify_trajectory passes it).
 TEST(VerifyStopPaths, StopsAlongThePaperSinusoidAreFlyableAtFiveMetresPerSecondSquaredButNotAtFifteen) {
   const RigModel m = paper_rig();
@@ -406,8 +407,10 @@ TEST(VerifyStopPaths, StopsAlongThePaperSinusoidAreFlyableAtFiveMetresPerSecondS
   st.fault_stop_decel_mps2 = 5.0;
   const TrajectoryVerdict v5 = verify_stop_paths(m, st, paper, 20.0, 0.01);
   EXPECT_TRUE(v5.ok) << v5.message;
-  EXPECT_GT(v5.max_force_shortfall_N, 0.05);  // not every stop is exactly reachable...
-  EXPECT_LT(v5.max_force_shortfall_N, 0.2);   // ...but close: 0.16 N of 9.8 N
+  EXPECT_GT(v5.max_force_shortfall_N, 0.2);   // not every stop is exactly reachable...
+  EXPECT_LT(v5.max_force_shortfall_N, 0.35);  // ...but close: 0.28 N of 9.8 N
+  // The hardest stops start just past the sinusoid's bends, which come every 2 s.
+  EXPECT_NEAR(std::fmod(v5.max_force_shortfall_time_s, 2.0), 1.03, 0.05) << v5.max_force_shortfall_time_s;
   // Without the tolerance the same stops are refused, at a bend.
   st.force_shortfall_max_N = 0.0;
   const TrajectoryVerdict strict = verify_stop_paths(m, st, paper, 20.0, 0.01);
@@ -468,8 +471,13 @@ TEST(VerifyStopPaths, RefusesUnusableArgumentsWithoutSampling) {
   const SinusoidTrajectory paper = SinusoidTrajectory::paper();
   StopPathSettings bad = paper_stop_settings();
   bad.fault_stop_decel_mps2 = 0.0;
-  for (const auto& [st, dur, step] : {std::tuple{paper_stop_settings(), 1.0, 0.0}, std::tuple{bad, 1.0, 0.01},
-                                      std::tuple{paper_stop_settings(), std::nan(""), 0.01}}) {
+  StopPathSettings negative_tolerance = paper_stop_settings(), nan_tolerance = paper_stop_settings();
+  negative_tolerance.force_shortfall_max_N = -0.1;
+  nan_tolerance.force_shortfall_max_N = std::nan("");
+  for (const auto& [st, dur, step] :
+       {std::tuple{paper_stop_settings(), 1.0, 0.0}, std::tuple{bad, 1.0, 0.01},
+        std::tuple{paper_stop_settings(), std::nan(""), 0.01}, std::tuple{negative_tolerance, 1.0, 0.01},
+        std::tuple{nan_tolerance, 1.0, 0.01}}) {
     const TrajectoryVerdict v = verify_stop_paths(m, st, paper, dur, step);
     EXPECT_FALSE(v.ok);
     EXPECT_EQ(v.reason, V::kInvalidArguments);

@@ -122,6 +122,17 @@ double first_in(const std::vector<SimLogRow>& rows, FirmwareState s) {
   return -1.0;
 }
 
+FirmwareSimResult run_logged_scenario(const RigConfig& cfg, const FirmwareSimOptions& base,
+                                      const std::string& scenario) {
+  FirmwareSimOptions opt = base;
+  opt.keep_log = false;
+  opt.log_sink = &keep_row;
+  opt.max_run_s = opt.firmware.tracking_duration_s + 30.0;
+  g_rows.clear();
+  g_rows.reserve(60000);
+  return run_firmware_sim(cfg, make_scenario(scenario, cfg.model), opt);
+}
+
 FirmwareSimResult run_logged(const RigConfig& cfg, const FirmwareSimOptions& base) {
   FirmwareSimOptions opt = base;
   opt.firmware.tracking_duration_s = 2.0;
@@ -181,6 +192,89 @@ TEST(FirmwareSim, ADriveErrorWhileArmingIsNotClearedAndArmingTimesOutNamingTheDr
   EXPECT_EQ(r.fault_detail, static_cast<std::uint32_t>(odrive::ODriveError::kDrvFault));
   EXPECT_EQ(r.reaction, FaultReaction::kDisarm);  // nothing was lifted
   EXPECT_EQ(r.boot_to_tracking_s, 0.0);
+}
+
+// Over the rows in `state` after `first`: how far the reference strays from
+// the trajectory's path in [t0_s, t0_s + 2 s] (sampled every 0.1 ms).
+double max_off_path_m(const std::vector<SimLogRow>& rows, std::size_t first, FirmwareState state,
+                      const Trajectory& trajectory, double t0_s) {
+  std::vector<Vec3> path;
+  for (double tau = t0_s; tau <= t0_s + 2.0; tau += 1e-4) path.push_back(trajectory.sample(tau).p_WD_m);
+  double worst = 0.0;
+  for (std::size_t i = first; i < rows.size() && rows[i].fw.state == static_cast<std::uint8_t>(state); ++i) {
+    const Vec3 p_WD(rows[i].fw.p_WD_m[0], rows[i].fw.p_WD_m[1], rows[i].fw.p_WD_m[2]);
+    double off = 1e30;
+    for (const Vec3& q : path) off = std::min(off, (q - p_WD).norm());
+    worst = std::max(worst, off);
+  }
+  return worst;
+}
+
+TEST(FirmwareSim, ATrustedFaultAtSpeedStopsAlongThePathBeforeLanding) {
+  // 20 overruns in a row at speed, in a bend: FAULT_HOLD's stop (5 m/s^2 in
+  // config/paper.yaml) stays on the sinusoid; the straight StopProfile from
+  // the same sample would leave it by about a centimetre.
+  const RigConfig cfg = paper_config();
+  const Scenario sc = make_scenario("paper-smooth", cfg.model);
+  FirmwareSimOptions opt;
+  opt.firmware.tracking_duration_s = 20.0;
+  opt.firmware_faults.overrun_from_s = 4.1;  // trajectory time ~2.85, in a bend
+  opt.firmware_faults.overrun_until_s = 4.2;
+  const FirmwareSimResult r = run_logged_scenario(cfg, opt, "paper-smooth");
+  ASSERT_EQ(r.fault, FirmwareFault::kOverruns) << firmware_fault_name(r.fault);
+  ASSERT_EQ(r.reaction, FaultReaction::kLand);
+  const auto hold = std::find_if(g_rows.begin(), g_rows.end(), [](const SimLogRow& x) {
+    return x.fw.state == static_cast<std::uint8_t>(FirmwareState::kFaultHold);
+  });
+  ASSERT_NE(hold, g_rows.end());
+  ASSERT_NE(hold, g_rows.begin());
+  const double t0_s = (hold - 1)->fw.t_s;
+  const std::size_t first = static_cast<std::size_t>(hold - g_rows.begin());
+  const double off_m = max_off_path_m(g_rows, first, FirmwareState::kFaultHold, *sc.trajectory, t0_s);
+  std::printf("fault stop from t = %.3f s: off the path at most %.3f mm\n", t0_s, 1e3 * off_m);
+  EXPECT_LT(off_m, 0.5e-3);
+  // How far a straight stop would have strayed from the same start.
+  StopProfile line;
+  line.plan(sc.trajectory->sample(t0_s), cfg.safety.fault_stop_decel_mps2, 0.2);
+  double line_off_m = 0.0;
+  for (int k = 0; k <= 100; ++k) {
+    const Vec3 p = line.sample(line.duration_s() * k / 100).p_WD_m;
+    double off = 1e30;
+    for (double tau = t0_s; tau <= t0_s + 2.0; tau += 1e-3)
+      off = std::min(off, (sc.trajectory->sample(tau).p_WD_m - p).norm());
+    line_off_m = std::max(line_off_m, off);
+  }
+  std::printf("a straight stop from there: off the path by up to %.1f mm\n", 1e3 * line_off_m);
+  EXPECT_GT(line_off_m, 5e-3);  // the test tells the two apart
+  EXPECT_FALSE(r.floor_hit);
+  EXPECT_EQ(r.final_state, FirmwareState::kFault);
+}
+
+TEST(FirmwareSim, AFaultStopInTheFirstTrackingPeriodStartsFromThePathsStart) {
+  // The paper's raw sinusoid starts 1.7 m from home, moving. Overruns whose
+  // 20th period is the first of TRACKING: the stop is planned before any
+  // reference was flown, and must start from the path at t = 0, not before it.
+  const RigConfig cfg = paper_config();
+  const Scenario sc = make_scenario("paper", cfg.model);
+  FirmwareSimOptions plain;
+  plain.firmware.tracking_duration_s = 20.0;
+  (void)run_logged_scenario(cfg, plain, "paper");
+  const double tracking_s = first_in(g_rows, FirmwareState::kTracking);
+  ASSERT_GT(tracking_s, 0.0);
+  FirmwareSimOptions opt = plain;
+  // The first row in TRACKING is the PRETENSION period that entered it; the
+  // 20th overrun falls on the period after it, the first of TRACKING.
+  opt.firmware_faults.overrun_from_s = tracking_s - 0.0175;
+  opt.firmware_faults.overrun_until_s = tracking_s + 0.05;
+  const FirmwareSimResult r = run_logged_scenario(cfg, opt, "paper");
+  ASSERT_EQ(r.fault, FirmwareFault::kOverruns) << firmware_fault_name(r.fault);
+  const auto hold = std::find_if(g_rows.begin(), g_rows.end(), [](const SimLogRow& x) {
+    return x.fw.state == static_cast<std::uint8_t>(FirmwareState::kFaultHold);
+  });
+  ASSERT_NE(hold, g_rows.end());
+  const std::size_t first = static_cast<std::size_t>(hold - g_rows.begin());
+  const double off_m = max_off_path_m(g_rows, first, FirmwareState::kFaultHold, *sc.trajectory, 0.0);
+  EXPECT_LT(off_m, 0.5e-3);
 }
 
 TEST(FirmwareSim, StopRequestWhileMovingFastFollowsThePathToRest) {

@@ -77,7 +77,8 @@ sed 's/^  fault_stop_decel_mps2: .*/  fault_stop_decel_mps2: 15.0/' config/paper
 expect_refusal "paper-smooth on the paper rig with 15 m/s^2 fault stops" \
   "not every stop from it can be flown: t = .* a fault stop along the path from here (15 m/s^2)" \
   --config "$out/hard_stop.yaml" --gains config/gains/tuned.yaml --sim --scenario paper-smooth
-check "the refused run sent nothing (no bus report)" bash -c "! grep -q 'frames sent' '$out/refusal.txt'"
+check "the refused run never started (no final state, no frames sent)" \
+  bash -c "! grep -q -e 'final state' -e 'frames sent' '$out/refusal.txt'"
 sed 's/^safety:$/safety:\n  stop_force_tolerance: 0.0/' config/paper.yaml > "$out/strict_stops.yaml"
 expect_refusal "paper-smooth with no tolerance for a stop's force shortfall" \
   "the closest reachable force misses it by .* > 0 N" \
