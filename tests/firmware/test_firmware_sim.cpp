@@ -280,8 +280,7 @@ TEST(FirmwareSim, AFaultStopInTheFirstTrackingPeriodStartsFromThePathsStart) {
 TEST(FirmwareSim, StopRequestWhileMovingFastFollowsThePathToRest) {
   // SIGINT at full speed on the paper sinusoid: the reference slows down
   // along the trajectory's own path (PathStop) and the grab follows it to
-  // rest; no jump to a stationary point (that overshot by 0.6 m), and no
-  // straight line past the sinusoid's bend towards the frame's edge.
+  // rest; no jump to a stationary point (that overshot by 0.6 m).
   const RigConfig cfg = paper_config();
   const Scenario sc = make_scenario("paper-smooth", cfg.model);
   FirmwareSimOptions opt;
@@ -300,22 +299,15 @@ TEST(FirmwareSim, StopRequestWhileMovingFastFollowsThePathToRest) {
   const double speed_at_stop = std::hypot(holding->fw.v_WD_mps[0], holding->fw.v_WD_mps[1], holding->fw.v_WD_mps[2]);
   EXPECT_GT(speed_at_stop, 1.0);
   const double t_stop_s = (holding - 1)->fw.t_s;  // the last TRACKING period's trajectory time
-  // The path ahead, densely: 0.1 ms apart (at most 0.35 mm at 3.5 m/s).
-  std::vector<Vec3> path;
+  const double off_path_m = max_off_path_m(g_rows, static_cast<std::size_t>(holding - g_rows.begin()),
+                                           FirmwareState::kHolding, *sc.trajectory, t_stop_s);
   double path_accel_max = 0.0;
-  for (double tau = t_stop_s; tau <= t_stop_s + 2.0; tau += 1e-4) {
-    const TrajectorySample s = sc.trajectory->sample(tau);
-    path.push_back(s.p_WD_m);
-    path_accel_max = std::max(path_accel_max, s.a_WD_mps2.norm());
-  }
-  double max_off_path_m = 0.0, max_accel = 0.0, max_error_m = 0.0;
+  for (double tau = t_stop_s; tau <= t_stop_s + 2.0; tau += 1e-4)
+    path_accel_max = std::max(path_accel_max, sc.trajectory->sample(tau).a_WD_mps2.norm());
+  double max_accel = 0.0, max_error_m = 0.0;
   const double dt_s = 1.0 / opt.firmware.rate_hz;
   for (auto it = holding + 1; it != g_rows.end(); ++it) {
     if (it->fw.state != static_cast<std::uint8_t>(FirmwareState::kHolding)) break;
-    const Vec3 p_WD(it->fw.p_WD_m[0], it->fw.p_WD_m[1], it->fw.p_WD_m[2]);
-    double off = 1e30;
-    for (const Vec3& q : path) off = std::min(off, (q - p_WD).norm());
-    max_off_path_m = std::max(max_off_path_m, off);
     double dv = 0.0, e = 0.0;
     for (int a = 0; a < 3; ++a) {
       dv += std::pow(it->fw.v_WD_mps[a] - (it - 1)->fw.v_WD_mps[a], 2);
@@ -327,8 +319,8 @@ TEST(FirmwareSim, StopRequestWhileMovingFastFollowsThePathToRest) {
   std::printf(
       "stop from %.2f m/s at t = %.3f s: off the path at most %.3f mm, peak |a| %.2f m/s^2 (the path's own "
       "up to %.2f), tracking error at most %.2f mm\n",
-      speed_at_stop, t_stop_s, 1e3 * max_off_path_m, max_accel, path_accel_max, 1e3 * max_error_m);
-  EXPECT_LT(max_off_path_m, 0.5e-3);
+      speed_at_stop, t_stop_s, 1e3 * off_path_m, max_accel, path_accel_max, 1e3 * max_error_m);
+  EXPECT_LT(off_path_m, 0.5e-3);
   // The path's own acceleration only shrinks; the slowing adds at most the stop's deceleration.
   EXPECT_LE(max_accel, path_accel_max + opt.firmware.stop_decel_mps2 * 1.01);
   EXPECT_LT(max_error_m, 5e-3);
