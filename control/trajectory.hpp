@@ -85,8 +85,8 @@ class StopProfile {
 // at most 1.5 |path'| / T along the path, and T is the shortest time that
 // keeps that within decel_mps2 for the path speed ahead (sampled), and at
 // least min_duration_s. Unlike StopProfile's straight line, the grab stays
-// on a path that was verified before motion (no overshoot past its bends
-// towards the frame's edges). The path must outlive the stop.
+// on a path that was verified before motion and asks for scaled-down
+// versions of forces verified with it. The path must outlive the stop.
 class PathStop {
  public:
   void plan(const Trajectory& path, double t0_s, double decel_mps2, double min_duration_s) noexcept;

@@ -162,6 +162,7 @@ struct PointFault {
   TrajectoryViolation reason = TrajectoryViolation::kNone;
   double value = 0.0, limit = 0.0;
   int axis = -1, cable = -1;
+  double shortfall_N = 0.0;  // kTensionInfeasible: |m (a + g) - the closest force the distribution reaches|
   std::string what;
 };
 
@@ -228,6 +229,7 @@ void record_failure(TrajectoryVerdict& v, double t, const PointFault& f, const s
   const Mat34 W = structure_matrix(cable_jacobian(m, p));
   tr = distribute_tensions(W, force_N, b.tension);
   if (tr.feasible) return true;
+  f.shortfall_N = (tr.force_N - force_N).norm();
   const double lo = b.tension.tension_min_N;
   const TensionNeed need = worst_cable(W, force_N, lo, m.tension_max_N);
   f.reason = TrajectoryViolation::kTensionInfeasible;
@@ -368,8 +370,7 @@ TrajectoryVerdict verify_stop_paths(const RigModel& model, const StopPathSetting
     bool ok = geometry_ok(bounds, s, f);
     if (ok && !tensions_ok(bounds, s, tr, f)) {
       // Infeasible: the closest reachable force may still be near enough.
-      const Vec3 wanted_N = model.mass_kg * (s.a_WD_mps2 + Vec3(0.0, 0.0, model.gravity_mps2));
-      const double shortfall_N = (tr.force_N - wanted_N).norm();
+      const double shortfall_N = f.shortfall_N;
       ok = shortfall_N <= st.force_shortfall_max_N;
       if (ok && shortfall_N > verdict.max_force_shortfall_N) {
         verdict.max_force_shortfall_N = shortfall_N;

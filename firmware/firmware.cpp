@@ -534,8 +534,8 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
       // lifted yet, so the expiry is the loop's, not the drive's) refuses
       // closed loop until its error is cleared: Clear_Errors goes 20 ms
       // before the retry and always a period before it (Set_Axis_State's
-      // lower id would overtake it on the bus). Any other error stays, and arming times out
-      // naming the drive and the bits.
+      // lower id would overtake it on the bus). Any other error stays, and
+      // arming times out naming the drive and the bits.
       const double next_request_s = 0.02 + 0.2 * closed_loop_requests_;
       if (closed_loop_requests_ > 0 && !arming_errors_cleared_ && in_state_s >= next_request_s - 0.02) {
         arming_errors_cleared_ = true;

@@ -68,6 +68,14 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
     const double wake_latency_us = 1e-3 * static_cast<double>(woke_ns - deadline_ns);
     std::int64_t missed = 0;
     if (!opt.realtime) overran = false;
+    // Deadlines that passed while the loop slept are skipped and counted as
+    // overruns (as cyclictest does), not run back to back.
+    auto skip_deadlines = [&](std::int64_t n) {
+      overran = n > 0;
+      res.timing.overruns += static_cast<long>(n);
+      slot += n;
+      deadline_ns += n * dt_ns;
+    };
     const FirmwareSideFaults& ff = opt.firmware_faults;
     if (!opt.realtime && !stalled && ff.stall_at_s >= 0.0 && std::isfinite(ff.stall_s) && ff.stall_s > 0.0 &&
         deadline_ns - t0_ns >= std::llround(ff.stall_at_s * 1e9)) {
@@ -80,23 +88,16 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
         clock.sleep_until(deadline_ns + m * dt_ns);  // the bus stamps their frames at their own periods
         rig.step(deadline_ns + m * dt_ns, dt_s);
       }
-      overran = skipped > 0;
-      res.timing.overruns += static_cast<long>(skipped);
-      slot += skipped;
-      deadline_ns += skipped * dt_ns;
+      skip_deadlines(skipped);
       clock.sleep_until(deadline_ns);
     }
     if (opt.realtime) {
       wake_us.record(wake_latency_us);
       if (k > 0) period_us.record(1e-3 * static_cast<double>(woke_ns - last_wake_ns));
-      // Woke more than a period late: the deadlines that already passed are
-      // skipped and counted as overruns (as cyclictest does), not run back
-      // to back; the rig's plant advances over the skipped time.
+      // Woke more than a period late: the rig (in this process, stalled
+      // with the loop) advances over the skipped time in one step.
       missed = (woke_ns - deadline_ns) / dt_ns;
-      overran = missed > 0;
-      res.timing.overruns += static_cast<long>(missed);
-      slot += missed;
-      deadline_ns += missed * dt_ns;
+      skip_deadlines(missed);
     }
     ++slot;
     last_wake_ns = woke_ns;
