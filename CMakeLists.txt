@@ -65,10 +65,11 @@ find_package(Threads REQUIRED)
 add_compile_definitions(EIGEN_MPL2_ONLY)
 
 add_subdirectory(control)
-add_subdirectory(loader)
 add_subdirectory(hal)
-add_subdirectory(sim)
 add_subdirectory(firmware)
+add_subdirectory(sim)
+add_subdirectory(loader)
+add_subdirectory(app)
 
 if(CDPR_BUILD_BENCH)
   find_package(benchmark REQUIRED)

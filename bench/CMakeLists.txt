@@ -2,6 +2,6 @@ file(GLOB CDPR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
 foreach(src ${CDPR_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE cdpr_sim benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE cdpr_app benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE CDPR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()

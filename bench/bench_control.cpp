@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "app/scenario_choice.hpp"
 #include "control/cycle.hpp"
 #include "control/kinematics.hpp"
 #include "control/trajectory.hpp"
@@ -140,7 +141,7 @@ void BM_StopPlan_PathSinusoid(benchmark::State& state) {
 }
 void BM_StopPlan_PathWaypoints(benchmark::State& state) {
   const RigModel model = paper_rig();
-  const Scenario sc = make_scenario("csv", model, std::string(CDPR_SOURCE_DIR) + "/config/trajectories/square.csv");
+  const Scenario sc = choose_scenario("csv", model, std::string(CDPR_SOURCE_DIR) + "/config/trajectories/square.csv");
   PathStop stop;
   for (auto _ : state) {
     stop.plan(*sc.trajectory, 6.0, 5.0, 0.2);

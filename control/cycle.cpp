@@ -19,10 +19,7 @@ bool sample_finite(const TrajectorySample& s) noexcept {
 
 ControlCycle::ControlCycle(const RigModel& model, Controller& controller, const CycleSettings& settings) noexcept
     : model_(model), controller_(controller), settings_(settings) {
-  tension_settings_.tension_min_N = model.tension_min_N;
-  tension_settings_.tension_max_N = model.tension_max_N;
-  tension_settings_.tension_reference_N = model.tension_reference_N;
-  tension_settings_.vertical_weight = settings.vertical_weight;
+  tension_settings_ = tension_settings_for(model, settings.vertical_weight);
 }
 
 void ControlCycle::home(const EncoderSample& encoders, const Vec3& p_WG_known) noexcept {
@@ -118,14 +115,14 @@ Fault ControlCycle::update(const TrajectorySample& reference, double dt_s) noexc
   CycleTelemetry& tm = telemetry_;
   tm.fault = Fault::kNone;
   tm.reference = reference;
-  const bool inputs_ok =
-      all_finite(encoders_.motor_turns) && all_finite(encoders_.motor_turns_per_s) && sample_finite(reference);
+  const bool inputs_ok = all_finite(encoders_.motor_turns) && all_finite(encoders_.motor_turns_per_s) &&
+                         std::isfinite(encoders_.age_s) && sample_finite(reference);
   const bool dt_ok = valid_dt(dt_s);
 
   estimate(dt_s);
   const Mat34 W = structure_matrix(J_);
   ControlInput in;
-  in.p_WG_m = tm.p_WG_est_m + settings_.latency_compensation_s * tm.v_WG_est_mps;
+  in.p_WG_m = tm.p_WG_est_m + (settings_.latency_compensation_s + encoders_.age_s) * tm.v_WG_est_mps;
   in.v_WG_mps = tm.v_WG_est_mps;
   in.reference = reference;
   in.dt_s = dt_s;
@@ -168,9 +165,7 @@ Fault ControlCycle::update(const TrajectorySample& reference, double dt_s) noexc
   }
 
   // 6. Motor torques.
-  for (int i = 0; i < kNumCables; ++i) {
-    tm.motor_torque_Nm(i) = motor_torque_for_tension_Nm(model_.winch[i], tm.tension_cmd_N(i));
-  }
+  tm.motor_torque_Nm = motor_torques_for_tensions_Nm(model_, tm.tension_cmd_N);
   return tm.fault;
 }
 

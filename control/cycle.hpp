@@ -23,9 +23,10 @@ struct CycleSettings {
   // low-pass with this cutoff (0 = no filter).
   double velocity_cutoff_hz = 0.0;
   double vertical_weight = 100.0;  // tension distribution priority (see tension_distribution.hpp)
-  // Known age of the encoder samples when update() runs (bus + drive
-  // latency): the law sees the position predicted forward by this much,
-  // p + v * latency. 0 = no compensation.
+  // Known fixed age of the encoder samples when update() runs (a delay of
+  // the sensor path that no timestamp shows): the law sees the position
+  // predicted forward by this plus the sample's own measured age
+  // (EncoderSample::age_s), p + v * (latency + age). 0 = none.
   double latency_compensation_s = 0.0;
 };
 
@@ -82,10 +83,6 @@ class ControlCycle {
   // step 1. A non-finite tension or a bad dt commits nothing and sets fault.
   // Laws without an observer give d_hat = 0.
   const CycleTelemetry& observe(const Vec4& tension_applied_N, double dt_s) noexcept;
-
-  // The firmware measures the age of each period's encoder samples (receive
-  // timestamps) and sets the prediction horizon from it.
-  void set_latency_compensation_s(double latency_s) noexcept { settings_.latency_compensation_s = latency_s; }
 
   [[nodiscard]] const Vec4& motor_torque_Nm() const noexcept { return telemetry_.motor_torque_Nm; }
   [[nodiscard]] const CycleTelemetry& telemetry() const noexcept { return telemetry_; }

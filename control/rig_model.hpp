@@ -36,13 +36,16 @@ struct CableParams {
 struct RigModel {
   // Pulley exit points A_i in W, numbered as the paper's A1..A4.
   std::array<Vec3, kNumCables> p_WA{};
-  double mass_kg = 1.0;                   // nominal grab mass M0 = mass_kg * I
-  double gravity_mps2 = 9.8;              // gravity acts along -z
-  double tension_min_N = 0.1;             // T_min > 0: cables stay taut
-  double tension_max_N = 1000.0;          // T_max
-  double tension_reference_N = 5.0;       // preferred tension along the null space
-  Vec3 p_WHome{0.0, 0.0, 1.0};            // grab position at power-up / homing
-  Vec3 workspace_min_m{-4.0, -2.0, 0.0};  // axis-aligned workspace box
+  double mass_kg = 1.0;       // nominal grab mass M0 = mass_kg * I
+  double gravity_mps2 = 9.8;  // gravity acts along -z
+  static constexpr double kDefaultTensionMin_N = 0.1;
+  static constexpr double kDefaultTensionMax_N = 1000.0;
+  static constexpr double kDefaultTensionReference_N = 5.0;
+  double tension_min_N = kDefaultTensionMin_N;              // T_min > 0: cables stay taut
+  double tension_max_N = kDefaultTensionMax_N;              // T_max
+  double tension_reference_N = kDefaultTensionReference_N;  // preferred tension along the null space
+  Vec3 p_WHome{0.0, 0.0, 1.0};                              // grab position at power-up / homing
+  Vec3 workspace_min_m{-4.0, -2.0, 0.0};                    // axis-aligned workspace box
   Vec3 workspace_max_m{4.0, 2.0, 4.0};
   double max_speed_mps = 10.0;  // trajectory validation limits
   double max_accel_mps2 = 50.0;

@@ -13,18 +13,33 @@
 // violated, in either case.
 #pragma once
 
+#include "control/rig_model.hpp"
 #include "control/types.hpp"
 
 namespace cdpr {
 
 struct TensionSettings {
-  double tension_min_N = 0.1;
-  double tension_max_N = 1000.0;
-  double tension_reference_N = 5.0;  // every cable's preferred tension
-  double vertical_weight = 100.0;    // Q_zz / Q_xx in the infeasible case
-  double regularisation = 1e-9;      // eps: tie-break towards T_ref, keeps the QP strictly convex
+  // The box and the reference default to RigModel's (tension_settings_for()
+  // takes them from a model).
+  double tension_min_N = RigModel::kDefaultTensionMin_N;
+  double tension_max_N = RigModel::kDefaultTensionMax_N;
+  double tension_reference_N = RigModel::kDefaultTensionReference_N;  // every cable's preferred tension
+  double vertical_weight = 100.0;                                     // Q_zz / Q_xx in the infeasible case
+  double regularisation = 1e-9;  // eps: tie-break towards T_ref, keeps the QP strictly convex
   int max_active_set_iterations = 24;
 };
+
+// The rig's tension box [T_min, T_max] and reference tension (the model's),
+// with the infeasible case's vertical weight; the solver settings default.
+[[nodiscard]] inline TensionSettings tension_settings_for(
+    const RigModel& model, double vertical_weight = TensionSettings{}.vertical_weight) noexcept {
+  TensionSettings s;
+  s.tension_min_N = model.tension_min_N;
+  s.tension_max_N = model.tension_max_N;
+  s.tension_reference_N = model.tension_reference_N;
+  s.vertical_weight = vertical_weight;
+  return s;
+}
 
 struct TensionResult {
   Vec4 tension_N = Vec4::Zero();

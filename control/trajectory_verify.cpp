@@ -150,9 +150,8 @@ struct PointBounds {
   b.box_name = box_name;
   // The cycle's tension settings (ControlCycle's constructor); the vertical
   // weight only shapes the infeasible fallback, not the feasibility test.
+  b.tension = tension_settings_for(m);
   b.tension.tension_min_N = floor_N;
-  b.tension.tension_max_N = m.tension_max_N;
-  b.tension.tension_reference_N = m.tension_reference_N;
   b.floor_name = floor_name;
   return b;
 }

@@ -18,6 +18,11 @@ namespace cdpr {
 struct EncoderSample {
   Vec4 motor_turns = Vec4::Zero();
   Vec4 motor_turns_per_s = Vec4::Zero();
+  // How old the sample is when the cycle runs, as measured by whoever read it
+  // (the firmware: from the frames' receive times), s; 0: not measured. The
+  // law sees the position predicted forward by this plus the known fixed
+  // delay CycleSettings::latency_compensation_s.
+  double age_s = 0.0;
 };
 
 // Cable length change per motor turn, signed by direction, m / turn.
@@ -31,6 +36,15 @@ struct EncoderSample {
 
 [[nodiscard]] inline double tension_for_motor_torque_N(const WinchParams& w, double torque_Nm) noexcept {
   return -w.direction * torque_Nm * w.gear_ratio / w.drum_radius_m;
+}
+
+// Every cable's tension as its winch's motor torque (the cycle, the
+// firmware's open-loop tensions, the runner's start).
+[[nodiscard]] inline Vec4 motor_torques_for_tensions_Nm(const RigModel& model, const Vec4& tension_N) noexcept {
+  Vec4 torque_Nm;
+  for (int i = 0; i < kNumCables; ++i)
+    torque_Nm(i) = motor_torque_for_tension_Nm(model.winch[static_cast<std::size_t>(i)], tension_N(i));
+  return torque_Nm;
 }
 
 }  // namespace cdpr

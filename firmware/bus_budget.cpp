@@ -6,9 +6,9 @@
 
 namespace cdpr {
 
-std::vector<BusBudget> bus_budget(const RigConfig& cfg, double rate_hz, std::span<const std::size_t> iface_of_bus,
+std::vector<BusBudget> bus_budget(const CanConfig& can, double rate_hz, std::span<const std::size_t> iface_of_bus,
                                   std::span<const std::string> iface_names) {
-  const std::size_t n_bus = cfg.can.buses.size();
+  const std::size_t n_bus = can.buses.size();
   auto iface = [&](std::size_t b) { return iface_of_bus.empty() ? b : iface_of_bus[b]; };
   std::size_t n_iface = 0;
   for (std::size_t b = 0; b < n_bus; ++b) n_iface = std::max(n_iface, iface(b) + 1);
@@ -19,19 +19,18 @@ std::vector<BusBudget> bus_budget(const RigConfig& cfg, double rate_hz, std::spa
   }
   for (std::size_t b = 0; b < n_bus; ++b) {
     BusBudget& o = out[iface(b)];
-    if (o.name.empty()) o.name = cfg.can.buses[b].name;
+    if (o.name.empty()) o.name = can.buses[b].name;
     // One interface carries one bitrate; take the lowest if they differ.
-    o.bitrate_bps =
-        o.bitrate_bps == 0 ? cfg.can.buses[b].bitrate_bps : std::min(o.bitrate_bps, cfg.can.buses[b].bitrate_bps);
+    o.bitrate_bps = o.bitrate_bps == 0 ? can.buses[b].bitrate_bps : std::min(o.bitrate_bps, can.buses[b].bitrate_bps);
   }
   const double torque_bits = worst_case_frame_bits(odrive::encode(0, odrive::SetInputTorque{}));
   const double estimate_bits = worst_case_frame_bits(odrive::encode(0, odrive::EncoderEstimates{}));
   const double heartbeat_bits = worst_case_frame_bits(odrive::encode(0, odrive::Heartbeat{}));
-  for (const DriveConfig& d : cfg.can.drives) {
+  for (const DriveConfig& d : can.drives) {
     BusBudget& o = out[iface(d.bus)];
     ++o.drives;
     o.bits_per_s +=
-        torque_bits * rate_hz + estimate_bits / cfg.can.encoder_period_s + heartbeat_bits / cfg.can.heartbeat_period_s;
+        torque_bits * rate_hz + estimate_bits / can.encoder_period_s + heartbeat_bits / can.heartbeat_period_s;
   }
   for (BusBudget& o : out) o.load = o.bitrate_bps > 0 ? o.bits_per_s / o.bitrate_bps : 0.0;
   return out;

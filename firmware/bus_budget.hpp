@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "loader/config.hpp"
+#include "hal/can_config.hpp"
 
 namespace cdpr {
 
@@ -28,7 +28,7 @@ inline constexpr double kMaxBusLoad = 0.9;  // refuse a configuration above this
 
 // iface_of_bus[b]: the interface index config bus b is mapped onto (empty:
 // one interface per config bus). names: one per interface.
-[[nodiscard]] std::vector<BusBudget> bus_budget(const RigConfig& cfg, double rate_hz,
+[[nodiscard]] std::vector<BusBudget> bus_budget(const CanConfig& can, double rate_hz,
                                                 std::span<const std::size_t> iface_of_bus = {},
                                                 std::span<const std::string> iface_names = {});
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "control/kinematics.hpp"
 #include "hal/clock.hpp"
@@ -77,31 +79,33 @@ namespace {
 
 std::int64_t seconds_to_ns(double s) { return static_cast<std::int64_t>(std::llround(s * 1e9)); }
 
-std::array<WinchDrive, kNumCables> make_drives(const RigConfig& c) {
+static_assert(kDriveCount == kNumCables, "one drive per cable");
+
+std::array<WinchDrive, kNumCables> make_drives(const CanConfig& c) {
   auto d = [&c](int i) {
-    const DriveConfig& dc = c.can.drives[static_cast<std::size_t>(i)];
-    return WinchDrive(dc.node_id, dc.bus, c.model.winch[static_cast<std::size_t>(i)]);
+    const DriveConfig& dc = c.drives[static_cast<std::size_t>(i)];
+    return WinchDrive(dc.node_id, dc.bus);
   };
   return {d(0), d(1), d(2), d(3)};
 }
 
 }  // namespace
 
-Firmware::Firmware(const RigConfig& config, std::span<CanBus* const> buses, const Trajectory& trajectory,
+Firmware::Firmware(const FirmwareConfig& config, std::span<CanBus* const> buses, const Trajectory& trajectory,
                    const FirmwareSettings& settings)
     : config_(config),
       settings_(settings),
       buses_(buses.begin(), buses.end()),
-      drives_(make_drives(config)),
+      drives_(make_drives(config.can)),
       trajectory_(trajectory),
-      controller_(make_controller(settings.controller, config.model, config.gains)),
-      cycle_(config.model, *controller_, settings.cycle),
+      controller_(make_controller(settings.controller, config_.model, config_.gains)),
+      cycle_(config_.model, *controller_, settings.cycle),
       rx_buffer_(64),
       dt_s_(1.0 / settings.rate_hz) {
   for (const DriveConfig& d : config.can.drives) {
     if (d.bus >= buses_.size() || buses_[d.bus] == nullptr) {
-      throw ConfigError(config.source.string() + ": can.drives: a drive is on bus " + std::to_string(d.bus) +
-                        ", but only " + std::to_string(buses_.size()) + " bus(es) are connected");
+      throw std::invalid_argument("Firmware: can.drives: a drive is on bus " + std::to_string(d.bus) + ", but only " +
+                                  std::to_string(buses_.size()) + " bus(es) are connected");
     }
   }
   distinct_bus_.assign(buses_.size(), true);
@@ -133,16 +137,11 @@ void Firmware::send_torques(const Vec4& torque_Nm) noexcept {
   telemetry_.rx_to_tx_us = 1e-3 * static_cast<double>(monotonic_now_ns() - rx_done_ns_);
 }
 
-Vec4 Firmware::torques_for(const Vec4& tension_N) const noexcept {
-  Vec4 t;
-  for (int i = 0; i < kNumCables; ++i) t(i) = motor_torque_for_tension_Nm(config_.model.winch[i], tension_N(i));
-  return t;
-}
-
 EncoderSample Firmware::encoders(std::int64_t now_ns) noexcept {
-  // The freshest sample's age goes to the cycle's prediction (CycleSettings::
-  // latency_compensation_s); a drive whose estimate is older (missing, being
-  // bridged) is first brought to the freshest one's time with its velocity.
+  // The freshest sample's age travels with the sample to the cycle's
+  // prediction (EncoderSample::age_s); a drive whose estimate is older
+  // (missing, being bridged) is first brought to the freshest one's time
+  // with its velocity.
   std::int64_t newest_ns = drives_[0].status().last_encoder_ns;
   for (const WinchDrive& d : drives_) newest_ns = std::max(newest_ns, d.status().last_encoder_ns);
   EncoderSample s;
@@ -162,7 +161,7 @@ EncoderSample Firmware::encoders(std::int64_t now_ns) noexcept {
   }
   if (settings_.compensate_sample_age) {
     const double bridge_s = (config_.safety.encoder_bridge_cycles + 1) * dt_s_;
-    cycle_.set_latency_compensation_s(std::clamp(age_sum_s / kNumCables, 0.0, bridge_s));
+    s.age_s = std::clamp(age_sum_s / kNumCables, 0.0, bridge_s);
   }
   return s;
 }
@@ -399,7 +398,7 @@ bool Firmware::check_control(const CycleTelemetry& tm, Fault f, std::int64_t now
 
 void Firmware::open_loop(const Vec4& tension_N) noexcept {
   telemetry_.cycle.tension_cmd_N = tension_N.cwiseMax(0.0);  // the log shows what is commanded
-  send_torques(torques_for(telemetry_.cycle.tension_cmd_N));
+  send_torques(motor_torques_for_tensions_Nm(config_.model, telemetry_.cycle.tension_cmd_N));
 }
 
 // From TRACKING (the reference is the trajectory at telemetry_.tracking_t_s,

@@ -46,9 +46,9 @@
 #include "control/controller.hpp"
 #include "control/cycle.hpp"
 #include "control/trajectory.hpp"
+#include "firmware/firmware_config.hpp"
 #include "hal/can_bus.hpp"
 #include "hal/winch_drive.hpp"
-#include "loader/config.hpp"
 
 namespace cdpr {
 
@@ -159,9 +159,14 @@ struct FirmwareCounters {
 class Firmware {
  public:
   // buses[i] is the config's bus i (several config buses may share one
-  // CanBus). The trajectory starts at TRACKING entry (its time 0).
-  Firmware(const RigConfig& config, std::span<CanBus* const> buses, const Trajectory& trajectory,
+  // CanBus). The trajectory starts at TRACKING entry (its time 0). Start-up
+  // only: the config is copied; throws std::invalid_argument when a drive is
+  // on a bus that is not connected (a wiring error of the caller's).
+  Firmware(const FirmwareConfig& config, std::span<CanBus* const> buses, const Trajectory& trajectory,
            const FirmwareSettings& settings);
+  // Its cycle refers to its own copy of the model: neither copied nor moved.
+  Firmware(const Firmware&) = delete;
+  Firmware& operator=(const Firmware&) = delete;
 
   // One period at now_ns. `overran`: the previous period missed its deadline.
   void step(std::int64_t now_ns, bool overran) noexcept;
@@ -201,9 +206,8 @@ class Firmware {
   void finish(FirmwareState final_state, bool estop, std::int64_t now_ns) noexcept;
   [[nodiscard]] bool all_braked() const noexcept;
   [[nodiscard]] EncoderSample encoders(std::int64_t now_ns) noexcept;
-  [[nodiscard]] Vec4 torques_for(const Vec4& tension_N) const noexcept;
 
-  const RigConfig& config_;
+  const FirmwareConfig config_;
   FirmwareSettings settings_;
   std::vector<CanBus*> buses_;
   std::array<WinchDrive, kNumCables> drives_;

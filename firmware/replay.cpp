@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <variant>
 
+#include "control/winch_units.hpp"
 #include "hal/odrive_can.hpp"
 #include "hal/winch_drive.hpp"
 
@@ -74,9 +75,9 @@ std::vector<std::string> file_interfaces(const std::filesystem::path& path) {
 }
 
 // Which interface (index into `names`) carries config bus b.
-std::vector<std::size_t> map_buses(const RigConfig& cfg, const std::filesystem::path& path, const ReplayOptions& opt,
+std::vector<std::size_t> map_buses(const CanConfig& can, const std::filesystem::path& path, const ReplayOptions& opt,
                                    std::vector<std::string>& names, ReplaySummary& sum) {
-  const std::size_t nb = cfg.can.buses.size();
+  const std::size_t nb = can.buses.size();
   std::vector<std::size_t> iface_of_bus(nb, kNoIface);
   auto index_of = [&names](const std::string& n) {
     const auto it = std::find(names.begin(), names.end(), n);
@@ -94,12 +95,12 @@ std::vector<std::size_t> map_buses(const RigConfig& cfg, const std::filesystem::
     bool all_named = !names.empty();
     for (const std::string& n : names) {
       bool is_bus = false;
-      for (const CanBusConfig& bc : cfg.can.buses) is_bus = is_bus || bc.name == n;
+      for (const CanBusConfig& bc : can.buses) is_bus = is_bus || bc.name == n;
       all_named = all_named && is_bus;
     }
     if (all_named) {
       sum.mapping = "by name";
-      for (std::size_t b = 0; b < nb; ++b) iface_of_bus[b] = index_of(cfg.can.buses[b].name);
+      for (std::size_t b = 0; b < nb; ++b) iface_of_bus[b] = index_of(can.buses[b].name);
     } else {
       if (names.size() > nb) {
         throw std::runtime_error(path.string() + ": " + std::to_string(names.size()) + " interfaces (" + join(names) +
@@ -121,25 +122,25 @@ std::vector<std::size_t> map_buses(const RigConfig& cfg, const std::filesystem::
 
 }  // namespace
 
-ReplaySummary replay_candump(const RigConfig& cfg, const std::filesystem::path& path, const ReplayOptions& opt,
+ReplaySummary replay_candump(const FirmwareConfig& cfg, const std::filesystem::path& path, const ReplayOptions& opt,
                              const std::function<void(const ReplayRow&)>& on_row) {
   if (!(opt.rate_hz >= 0.0) || !std::isfinite(opt.rate_hz))
     throw std::runtime_error("replay: the evaluation rate must be a positive number of Hz (or 0)");
   const double encoder_period_s = cfg.can.encoder_period_s;
   if (opt.rate_hz == 0.0 && !(encoder_period_s > 0.0))
-    throw std::runtime_error(cfg.source.string() + ": can.encoder_period_s must be positive for a replay");
+    throw std::runtime_error("replay: can.encoder_period_s must be positive for a replay");
 
   ReplaySummary sum;
   std::vector<std::string> names = file_interfaces(path);
   sum.file_interfaces = names;
-  const std::vector<std::size_t> iface_of_bus = map_buses(cfg, path, opt, names, sum);
+  const std::vector<std::size_t> iface_of_bus = map_buses(cfg.can, path, opt, names, sum);
 
   std::array<std::unique_ptr<WinchDrive>, kNumCables> drives;
   for (std::size_t i = 0; i < kNumCables; ++i) {
     const DriveConfig& d = cfg.can.drives[i];
     if (d.bus >= iface_of_bus.size())
-      throw std::runtime_error(cfg.source.string() + ": can.drives: a drive is on a bus the config does not have");
-    drives[i] = std::make_unique<WinchDrive>(d.node_id, d.bus, cfg.model.winch[i]);
+      throw std::runtime_error("replay: can.drives: a drive is on a bus the config does not have");
+    drives[i] = std::make_unique<WinchDrive>(d.node_id, d.bus);
   }
   const std::unique_ptr<Controller> controller = make_controller(opt.controller, cfg.model, cfg.gains);
   ControlCycle cycle(cfg.model, *controller, opt.cycle);
@@ -222,7 +223,7 @@ ReplaySummary replay_candump(const RigConfig& cfg, const std::filesystem::path& 
         ++sum.frames_commands;
         if (const auto* t = std::get_if<odrive::SetInputTorque>(&d.msg)) {
           ++sum.frames_torque;
-          tension_N(static_cast<int>(i)) = tension_for_motor_torque_N(dr.winch(), t->torque_Nm);
+          tension_N(static_cast<int>(i)) = tension_for_motor_torque_N(cfg.model.winch[i], t->torque_Nm);
         }
       }
     } else {

@@ -50,8 +50,8 @@
 #include "control/controller.hpp"
 #include "control/cycle.hpp"
 #include "control/types.hpp"
+#include "firmware/firmware_config.hpp"
 #include "hal/candump.hpp"
-#include "loader/config.hpp"
 
 namespace cdpr {
 
@@ -124,8 +124,8 @@ struct ReplaySummary {
 // Runs the replay, handing each evaluation to on_row (may be empty). Throws
 // std::runtime_error for a malformed file (file:line), an interface mapping
 // that does not fit the config, or bad options.
-ReplaySummary replay_candump(const RigConfig& config, const std::filesystem::path& log, const ReplayOptions& options,
-                             const std::function<void(const ReplayRow&)>& on_row);
+ReplaySummary replay_candump(const FirmwareConfig& config, const std::filesystem::path& log,
+                             const ReplayOptions& options, const std::function<void(const ReplayRow&)>& on_row);
 
 // The replay CSV: t_s,L1_m..L4_m,xe_m,ye_m,ze_m,vxe_mps,vye_mps,vze_mps,
 // fk_residual_m,dhx_N,dhy_N,dhz_N,T1_N..T4_N (names as in the firmware's

@@ -4,8 +4,9 @@
 // WinchDrive turns received frames into drive state (heartbeat: axis state
 // and error bits; encoder estimates: motor turns and turn rates) and builds
 // the frames the firmware sends (arming, torque setpoints, idle, estop).
-// Units: motor turns -> cable length and tension -> motor torque follow
-// control/winch_units.hpp, shared with the control cycle and the plants.
+// It speaks the drive's units (motor turns, turns/s, Nm) and knows no winch
+// geometry: turning turns into cable length and tension into torque is the
+// firmware's (control/winch_units.hpp, shared with the cycle and the plants).
 // Frames that are malformed, non-finite or for another node are counted and
 // never used. No heap, no exceptions.
 #pragma once
@@ -13,8 +14,6 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "control/rig_model.hpp"
-#include "control/winch_units.hpp"
 #include "hal/can_frame.hpp"
 #include "hal/odrive_can.hpp"
 
@@ -35,12 +34,10 @@ struct DriveStatus {
 
 class WinchDrive {
  public:
-  WinchDrive(std::uint8_t node_id, std::size_t bus, const WinchParams& winch) noexcept
-      : node_id_(node_id), bus_(bus), winch_(winch) {}
+  WinchDrive(std::uint8_t node_id, std::size_t bus) noexcept : node_id_(node_id), bus_(bus) {}
 
   [[nodiscard]] std::uint8_t node_id() const noexcept { return node_id_; }
   [[nodiscard]] std::size_t bus() const noexcept { return bus_; }
-  [[nodiscard]] const WinchParams& winch() const noexcept { return winch_; }
   [[nodiscard]] const DriveStatus& status() const noexcept { return status_; }
 
   // Offer a decoded frame received on `bus` at rx_ns. Returns true if it was
@@ -78,7 +75,6 @@ class WinchDrive {
  private:
   std::uint8_t node_id_;
   std::size_t bus_;
-  WinchParams winch_;
   DriveStatus status_{};
 };
 

@@ -56,29 +56,29 @@ void check_fault_axis(int axis, double at_s, const char* name) {
   require(std::isfinite(at_s), std::string("faults: the time of ") + name + " must be finite");
 }
 
-// Validates everything the constructor relies on; returns cfg for the initialiser list.
-const RigConfig& checked(const RigConfig& cfg, std::span<CanBus* const> buses, const RigFaults& f) {
-  const CanConfig& can = cfg.can;
-  require(!can.buses.empty(), "cfg.can.buses is empty");
-  require(buses.size() == can.buses.size(), "got " + std::to_string(buses.size()) + " buses for " +
-                                                std::to_string(can.buses.size()) + " in cfg.can.buses");
+// Validates everything the constructor relies on; returns the model for the initialiser list.
+const RigModel& checked(const RigModel& model, const CanConfig& can, std::span<CanBus* const> buses,
+                        const RigFaults& f) {
+  require(!can.buses.empty(), "can.buses is empty");
+  require(buses.size() == can.buses.size(),
+          "got " + std::to_string(buses.size()) + " buses for " + std::to_string(can.buses.size()) + " in can.buses");
   for (CanBus* b : buses) require(b != nullptr, "a bus is null");
   for (std::size_t i = 0; i < kNumCables; ++i) {
     const DriveConfig& d = can.drives[i];
-    require(d.bus < buses.size(), "cfg.can.drives[" + std::to_string(i) + "].bus out of range");
-    require(odrive::is_valid_node(d.node_id), "cfg.can.drives[" + std::to_string(i) + "].node_id above 63");
+    require(d.bus < buses.size(), "can.drives[" + std::to_string(i) + "].bus out of range");
+    require(odrive::is_valid_node(d.node_id), "can.drives[" + std::to_string(i) + "].node_id above 63");
     for (std::size_t j = 0; j < i; ++j) {
       require(!(can.drives[j].bus == d.bus && can.drives[j].node_id == d.node_id),
-              "cfg.can.drives[" + std::to_string(i) + "] repeats the node id of drives[" + std::to_string(j) +
+              "can.drives[" + std::to_string(i) + "] repeats the node id of drives[" + std::to_string(j) +
                   "] on the same bus");
     }
   }
   require(std::isfinite(can.heartbeat_period_s) && can.heartbeat_period_s > 0 && can.heartbeat_period_s < 1e3,
-          "cfg.can.heartbeat_period_s must be in (0, 1000)");
+          "can.heartbeat_period_s must be in (0, 1000)");
   require(std::isfinite(can.encoder_period_s) && can.encoder_period_s > 0 && can.encoder_period_s < 1e3,
-          "cfg.can.encoder_period_s must be in (0, 1000)");
+          "can.encoder_period_s must be in (0, 1000)");
   require(std::isfinite(can.watchdog_timeout_s) && can.watchdog_timeout_s >= 0 && can.watchdog_timeout_s < 1e3,
-          "cfg.can.watchdog_timeout_s must be in [0, 1000)");
+          "can.watchdog_timeout_s must be in [0, 1000)");
   require(std::isfinite(f.frame_drop_rate) && f.frame_drop_rate >= 0 && f.frame_drop_rate <= 1,
           "faults.frame_drop_rate must be in [0, 1]");
   require(std::isfinite(f.extra_latency_s) && f.extra_latency_s >= 0 && f.extra_latency_s <= kMaxExtraLatency_s,
@@ -97,31 +97,24 @@ const RigConfig& checked(const RigConfig& cfg, std::span<CanBus* const> buses, c
                               std::abs(f.obstacle.normal.norm() - 1.0) < 1e-9 && f.obstacle.stiffness_N_per_m > 0.0),
       "faults.obstacle needs a finite offset, a unit normal and a positive stiffness");
   require(std::isfinite(f.slip_m) && std::abs(f.slip_m) <= 1.0, "faults.slip_m must be finite, within +-1 m");
-  return cfg;
-}
-
-std::unique_ptr<Plant> make_plant(const RigConfig& cfg, PlantKind kind) {
-  if (kind == PlantKind::kIdeal) {
-    // As the no-bus runner: the ideal plant needs no step finer than 1 ms.
-    return std::make_unique<IdealPlant>(cfg.model, cfg.sim.model_error, std::max(cfg.sim.substep_s, 1e-3));
-  }
-  return std::make_unique<WinchPlant>(cfg.model, cfg.sim.model_error, cfg.sim.substep_s);
+  return model;
 }
 
 }  // namespace
 
-SimulatedRig::SimulatedRig(const RigConfig& cfg, PlantKind plant, std::span<CanBus* const> buses,
-                           const RigFaults& faults, const DisturbanceParams& disturbance, const Vec3& p_WG_start_m)
-    : model_(checked(cfg, buses, faults).model),
+SimulatedRig::SimulatedRig(const RigModel& model, const CanConfig& can, const SimParams& sim, PlantKind plant,
+                           std::span<CanBus* const> buses, const RigFaults& faults,
+                           const DisturbanceParams& disturbance, const Vec3& p_WG_start_m)
+    : model_(checked(model, can, buses, faults)),
       plant_kind_(plant),
-      plant_(make_plant(cfg, plant)),
+      plant_(make_plant(plant, model, sim)),
       disturbance_(disturbance),
-      sensors_(cfg.model, cfg.sim.sensors, cfg.can.encoder_period_s),
+      sensors_(model, sim.sensors, can.encoder_period_s),
       buses_(buses.begin(), buses.end()),
       faults_(faults),
-      heartbeat_period_ns_(std::max<std::int64_t>(1, to_ns(cfg.can.heartbeat_period_s))),
-      encoder_period_ns_(std::max<std::int64_t>(1, to_ns(cfg.can.encoder_period_s))),
-      watchdog_timeout_ns_(to_ns(cfg.can.watchdog_timeout_s)),
+      heartbeat_period_ns_(std::max<std::int64_t>(1, to_ns(can.heartbeat_period_s))),
+      encoder_period_ns_(std::max<std::int64_t>(1, to_ns(can.encoder_period_s))),
+      watchdog_timeout_ns_(to_ns(can.watchdog_timeout_s)),
       latency_ns_(to_ns(faults.extra_latency_s)),
       reboot_ns_(to_ns(kRebootTime_s)),
       rng_state_(faults.seed) {
@@ -129,17 +122,14 @@ SimulatedRig::SimulatedRig(const RigConfig& cfg, PlantKind plant, std::span<CanB
   winch_plant_ = dynamic_cast<WinchPlant*>(plant_.get());
 
   // Start at rest, carrying the true weight (the winch plant pre-stretches for it).
-  const double true_mass_kg = model_.mass_kg * (1.0 + cfg.sim.model_error.mass_fraction);
-  TensionSettings ts;
-  ts.tension_min_N = model_.tension_min_N;
-  ts.tension_max_N = model_.tension_max_N;
-  ts.tension_reference_N = model_.tension_reference_N;
+  const double true_mass_kg = model_.mass_kg * (1.0 + sim.model_error.mass_fraction);
+  const TensionSettings ts = tension_settings_for(model_);
   const Mat34 W = structure_matrix(cable_jacobian(model_, p_WG_start_m));
   const TensionResult hold = distribute_tensions(W, Vec3(0.0, 0.0, true_mass_kg * model_.gravity_mps2), ts);
   plant_->reset(p_WG_start_m, hold.tension_N);
   FloorContact floor;
   floor.enabled = true;
-  floor.z_m = cfg.sim.floor_z_m;
+  floor.z_m = sim.floor_z_m;
   plant_->set_floor(floor);
   plant_->set_obstacle(faults.obstacle);
   sensors_.reset(true_encoders());
@@ -149,15 +139,15 @@ SimulatedRig::SimulatedRig(const RigConfig& cfg, PlantKind plant, std::span<CanB
       std::min(to_ns(kHeartbeatStagger_s), heartbeat_period_ns_ / (2 * static_cast<std::int64_t>(kNumCables)));
   for (std::size_t i = 0; i < kNumCables; ++i) {
     Axis& a = axes_[i];
-    a.st.node_id = cfg.can.drives[i].node_id;
-    a.st.bus = cfg.can.drives[i].bus;
+    a.st.node_id = can.drives[i].node_id;
+    a.st.bus = can.drives[i].bus;
     a.heartbeat_phase_ns = static_cast<std::int64_t>(i) * stagger_ns;
   }
 
   // Delay line: every frame the rig can generate within the latency, with
   // room for RTR polling of every message at the encoder rate.
   if (latency_ns_ > 0) {
-    const double per_axis_hz = 1.0 / cfg.can.heartbeat_period_s + 5.0 / cfg.can.encoder_period_s;
+    const double per_axis_hz = 1.0 / can.heartbeat_period_s + 5.0 / can.encoder_period_s;
     const double n = std::ceil(faults.extra_latency_s * per_axis_hz * kNumCables) + 256.0;
     delay_line_.resize(static_cast<std::size_t>(std::min(n, 1e7)));
   }

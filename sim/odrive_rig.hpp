@@ -126,13 +126,14 @@
 #include "control/types.hpp"
 #include "control/winch_units.hpp"
 #include "hal/can_bus.hpp"
+#include "hal/can_config.hpp"
 #include "hal/can_frame.hpp"
 #include "hal/odrive_can.hpp"
-#include "loader/config.hpp"
 #include "sim/disturbance.hpp"
 #include "sim/plant.hpp"
 #include "sim/runner.hpp"
 #include "sim/sensors.hpp"
+#include "sim/sim_params.hpp"
 
 namespace cdpr {
 
@@ -209,13 +210,14 @@ class SimulatedRig {
   static constexpr std::size_t kMaxAnswersPerStep = 4;  // per message type, node and step
 
   // Start-up: validates and allocates; throws std::invalid_argument (bus
-  // count != cfg.can.buses.size(), a null bus, bad drive table, periods,
+  // count != can.buses.size(), a null bus, bad drive table, periods,
   // faults) or what the plant / sensor model / disturbance throw. The buses
   // must outlive the rig. The plant starts at rest at p_WG_start_m, pre-
   // stretched (winch plant) for the tensions that hold the TRUE mass there;
   // encoder turns start at 0.
-  SimulatedRig(const RigConfig& cfg, PlantKind plant, std::span<CanBus* const> buses, const RigFaults& faults,
-               const DisturbanceParams& disturbance, const Vec3& p_WG_start_m);
+  SimulatedRig(const RigModel& model, const CanConfig& can, const SimParams& sim, PlantKind plant,
+               std::span<CanBus* const> buses, const RigFaults& faults, const DisturbanceParams& disturbance,
+               const Vec3& p_WG_start_m);
   ~SimulatedRig();
   SimulatedRig(const SimulatedRig&) = delete;
   SimulatedRig& operator=(const SimulatedRig&) = delete;

@@ -30,8 +30,8 @@
 #include "control/rig_model.hpp"
 #include "control/types.hpp"
 #include "control/winch_units.hpp"
-#include "loader/config.hpp"
 #include "sim/disturbance.hpp"
+#include "sim/sim_params.hpp"
 
 namespace cdpr {
 

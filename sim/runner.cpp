@@ -25,23 +25,19 @@ bool parse_plant_name(const std::string& name, PlantKind& out) noexcept {
   return true;
 }
 
-namespace {
-
-std::unique_ptr<Plant> make_plant(PlantKind kind, const RigConfig& cfg) {
+std::unique_ptr<Plant> make_plant(PlantKind kind, const RigModel& model, const SimParams& sim) {
   // The ideal plant is smooth (rigid cables, tensions held): one RK4 step per
   // millisecond is accurate to far below a micrometre. The winch plant's
   // cable/drum modes need sim.substep_s.
   if (kind == PlantKind::kIdeal)
-    return std::make_unique<IdealPlant>(cfg.model, cfg.sim.model_error, std::max(cfg.sim.substep_s, 1e-3));
-  return std::make_unique<WinchPlant>(cfg.model, cfg.sim.model_error, cfg.sim.substep_s);
+    return std::make_unique<IdealPlant>(model, sim.model_error, std::max(sim.substep_s, 1e-3));
+  return std::make_unique<WinchPlant>(model, sim.model_error, sim.substep_s);
 }
 
-}  // namespace
-
-RunResult run_closed_loop(const RigConfig& cfg, const Scenario& sc, const RunOptions& opt) {
+RunResult run_closed_loop(const RigModel& model, const ControllerGains& gains, const SimParams& sim, const Scenario& sc,
+                          const RunOptions& opt) {
   if (!(opt.rate_hz > 0.0) || !std::isfinite(opt.rate_hz)) throw std::invalid_argument("rate must be > 0 Hz");
   if (sc.trajectory == nullptr) throw std::invalid_argument("scenario has no trajectory");
-  const RigModel& model = cfg.model;
   const double dt_s = 1.0 / opt.rate_hz;
   const double duration_s = opt.duration_s.value_or(sc.duration_s);
   const double settle_s = opt.settle_s.value_or(sc.settle_s);
@@ -64,11 +60,11 @@ RunResult run_closed_loop(const RigConfig& cfg, const Scenario& sc, const RunOpt
   }
 
   // Everything is allocated here, before the loop.
-  std::unique_ptr<Controller> controller = make_controller(opt.controller, model, cfg.gains);
+  std::unique_ptr<Controller> controller = make_controller(opt.controller, model, gains);
   ControlCycle cycle(model, *controller, opt.cycle);
-  std::unique_ptr<Plant> plant = make_plant(opt.plant, cfg);
-  SensorModel sensors(model, cfg.sim.sensors, dt_s);
-  CommandDelay command_delay(cfg.sim.sensors.command_delay_periods);
+  std::unique_ptr<Plant> plant = make_plant(opt.plant, model, sim);
+  SensorModel sensors(model, sim.sensors, dt_s);
+  CommandDelay command_delay(sim.sensors.command_delay_periods);
   const Disturbance disturbance(sc.disturbance);
 
   RunResult result;
@@ -80,10 +76,7 @@ RunResult run_closed_loop(const RigConfig& cfg, const Scenario& sc, const RunOpt
   plant->reset(sc.p_WG_start_m, hold.tension_N);
   sensors.reset(plant->encoders());
   cycle.home(plant->encoders(), sc.p_WG_start_m);
-  Vec4 hold_torque_Nm;
-  for (int i = 0; i < kNumCables; ++i)
-    hold_torque_Nm(i) = motor_torque_for_tension_Nm(model.winch[i], hold.tension_N(i));
-  command_delay.reset(hold_torque_Nm);
+  command_delay.reset(motor_torques_for_tensions_Nm(model, hold.tension_N));
 
   MetricsAccumulator acc(settle_s, dt_s);
   Metrics& m = result.metrics;

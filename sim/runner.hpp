@@ -5,20 +5,28 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "control/controller.hpp"
 #include "control/cycle.hpp"
-#include "loader/config.hpp"
+#include "control/rig_model.hpp"
 #include "sim/metrics.hpp"
 #include "sim/scenario.hpp"
+#include "sim/sim_params.hpp"
 
 namespace cdpr {
 
 enum class PlantKind : std::uint8_t { kIdeal = 0, kWinch = 1 };
 [[nodiscard]] const char* plant_name(PlantKind k) noexcept;
 [[nodiscard]] bool parse_plant_name(const std::string& name, PlantKind& out) noexcept;
+
+class Plant;
+// The plant of `kind` for `model` changed as `sim` says (start-up; throws
+// what the plant's constructor throws).
+[[nodiscard]] std::unique_ptr<Plant> make_plant(PlantKind kind, const RigModel& model, const SimParams& sim);
 
 struct RunOptions {
   PlantKind plant = PlantKind::kIdeal;
@@ -40,6 +48,9 @@ struct RunResult {
   std::vector<LogRow> log;
 };
 
-[[nodiscard]] RunResult run_closed_loop(const RigConfig& config, const Scenario& scenario, const RunOptions& options);
+// The controller is given `model` and `gains`; the plant and the sensor path
+// are `model` changed as `sim` says.
+[[nodiscard]] RunResult run_closed_loop(const RigModel& model, const ControllerGains& gains, const SimParams& sim,
+                                        const Scenario& scenario, const RunOptions& options);
 
 }  // namespace cdpr

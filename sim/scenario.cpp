@@ -2,8 +2,6 @@
 
 #include <stdexcept>
 
-#include "loader/trajectory_csv.hpp"
-
 namespace cdpr {
 
 std::vector<std::string> scenario_names() {
@@ -27,21 +25,21 @@ const Trajectory* make_paper_smooth_trajectory(const Vec3& home_m, double move_s
   return whole.get();
 }
 
-Scenario make_scenario(const std::string& name, const RigModel& model, const std::filesystem::path& trajectory_csv) {
+Scenario waypoint_scenario(std::shared_ptr<const WaypointTrajectory> wp) {
+  if (wp == nullptr || wp->waypoints().empty()) throw std::invalid_argument("waypoint scenario: no waypoints");
+  Scenario sc;
+  sc.name = "csv";
+  sc.p_WG_start_m = wp->waypoints().front().p_WD_m;
+  sc.duration_s = wp->end_time_s() + 2.0;
+  sc.settle_s = 0.0;
+  sc.trajectory = wp.get();
+  sc.storage.push_back(std::move(wp));
+  return sc;
+}
+
+Scenario make_scenario(const std::string& name, const RigModel& model) {
   Scenario sc;
   sc.name = name;
-  if (!trajectory_csv.empty()) {
-    const TrajectoryLimits limits{model.workspace_min_m, model.workspace_max_m, model.max_speed_mps,
-                                  model.max_accel_mps2};
-    auto wp = std::make_shared<WaypointTrajectory>(load_waypoints_csv(trajectory_csv, limits));
-    sc.name = "csv";
-    sc.p_WG_start_m = wp->waypoints().front().p_WD_m;
-    sc.duration_s = wp->end_time_s() + 2.0;
-    sc.settle_s = 0.0;
-    sc.trajectory = wp.get();
-    sc.storage.push_back(wp);
-    return sc;
-  }
   if (name == "paper") {
     // The paper's Section 4 exactly: grab at rest at the origin, reference
     // starting at (1,1,1) m moving at (pi, pi/2, pi/4) m/s, d = 0.25 sin t.

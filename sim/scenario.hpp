@@ -25,11 +25,14 @@ struct Scenario {
 
 // Names: paper, paper-smooth, payload, hold; tuning only: tune-lissajous,
 // tune-steps, tune-recovery.
-// `trajectory_csv` (non-empty) replaces the reference with a waypoint file
-// (scenario name "csv"). Throws std::invalid_argument on an unknown name
-// (listing the known ones) and ConfigError on a bad CSV.
-[[nodiscard]] Scenario make_scenario(const std::string& name, const RigModel& model,
-                                     const std::filesystem::path& trajectory_csv = {});
+// Throws std::invalid_argument on an unknown name (listing the known ones).
+[[nodiscard]] Scenario make_scenario(const std::string& name, const RigModel& model);
+
+// A waypoint trajectory (a CSV file, loaded by loader/trajectory_csv.hpp) as
+// a scenario named "csv": it starts at rest at the first waypoint, runs to
+// the last one plus 2 s, no disturbance, steady state from t = 0. Throws
+// std::invalid_argument without waypoints.
+[[nodiscard]] Scenario waypoint_scenario(std::shared_ptr<const WaypointTrajectory> waypoints);
 
 [[nodiscard]] std::vector<std::string> scenario_names();
 

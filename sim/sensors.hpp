@@ -22,7 +22,7 @@
 #include "control/rig_model.hpp"
 #include "control/types.hpp"
 #include "control/winch_units.hpp"
-#include "loader/config.hpp"
+#include "sim/sim_params.hpp"
 
 namespace cdpr {
 

@@ -54,12 +54,12 @@ endfunction()
 cdpr_add_test_dir(control "unit" cdpr_control)
 cdpr_add_test_dir(loader "unit" cdpr_loader)
 cdpr_add_test_dir(hal "unit" cdpr_hal)
-cdpr_add_test_dir(sim "sim" cdpr_sim)
-cdpr_add_test_dir(firmware "sim" cdpr_firmware_sim)
+cdpr_add_test_dir(sim "sim" cdpr_app)
+cdpr_add_test_dir(firmware "sim" cdpr_app)
 # The fault-injection campaign (docs/safety.md): ctest -L faults
-cdpr_add_test_dir(faults "faults" cdpr_firmware_sim)
+cdpr_add_test_dir(faults "faults" cdpr_app)
 # The one-hour soak on the virtual clock (docs/safety.md): ctest -L soak
-cdpr_add_test_dir(soak "soak" cdpr_firmware_sim)
+cdpr_add_test_dir(soak "soak" cdpr_app)
 
 find_program(CDPR_DEBIAN_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 
@@ -117,6 +117,15 @@ if(CDPR_DEBIAN_PYTHON)
             _ ${CMAKE_BINARY_DIR}/campaign $<TARGET_FILE:faults_test_fault_campaign> ${CDPR_DEBIAN_PYTHON}
             ${PROJECT_SOURCE_DIR}/tools/plot_campaign.py)
   set_tests_properties(tools.plot_campaign PROPERTIES LABELS "tools" TIMEOUT 300)
+endif()
+
+if(CDPR_DEBIAN_PYTHON)
+  # The modules' allowed edges (tools/check_layering.py LAYERS): its self-test
+  # first (the known bad includes and links must be caught), then the tree.
+  add_test(NAME layering
+    COMMAND sh -c "\"$0\" \"$1\" --self-test && \"$0\" \"$1\" \"$2\""
+            ${CDPR_DEBIAN_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_layering.py ${PROJECT_SOURCE_DIR})
+  set_tests_properties(layering PROPERTIES LABELS "unit;tools" TIMEOUT 60)
 endif()
 
 find_program(CDPR_CLANG_FORMAT clang-format)

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "firmware/sim_run.hpp"
+#include "app/sim_run.hpp"
 #include "loader/config.hpp"
 #include "rig_configs.hpp"
 

@@ -8,8 +8,8 @@ namespace cdpr {
 namespace {
 
 TEST(BusBudget, TwoDrivesPerMegabitBusAt1kHzLoadEachBusTo46Percent) {
-  const RigConfig cfg;  // defaults: two 1 Mbit/s buses, nodes 0,1 on A and 2,3 on B
-  const auto b = bus_budget(cfg, 1000.0);
+  const CanConfig can;  // defaults: two 1 Mbit/s buses, nodes 0,1 on A and 2,3 on B
+  const auto b = bus_budget(can, 1000.0);
   ASSERT_EQ(b.size(), 2u);
   // Per drive: (95 + 135) bits per ms + 135 bits per 100 ms heartbeat.
   const double per_drive = 95.0 * 1000 + 135.0 * 1000 + 135.0 * 10;
@@ -21,23 +21,23 @@ TEST(BusBudget, TwoDrivesPerMegabitBusAt1kHzLoadEachBusTo46Percent) {
 }
 
 TEST(BusBudget, FourDrivesOnOneInterfaceAt1kHzExceedTheLimitAndFitAt500Hz) {
-  const RigConfig cfg;
+  const CanConfig can;
   const std::array<std::size_t, 2> one_iface{0, 0};
   const std::array<std::string, 1> names{"can0"};
-  const auto at_1k = bus_budget(cfg, 1000.0, one_iface, names);
+  const auto at_1k = bus_budget(can, 1000.0, one_iface, names);
   ASSERT_EQ(at_1k.size(), 1u);
   EXPECT_EQ(at_1k[0].name, "can0");
   EXPECT_EQ(at_1k[0].drives, 4);
   EXPECT_GT(at_1k[0].load, kMaxBusLoad);
   EXPECT_NEAR(at_1k[0].load, 0.9254, 1e-4);
-  const auto at_500 = bus_budget(cfg, 500.0, one_iface, names);
+  const auto at_500 = bus_budget(can, 500.0, one_iface, names);
   EXPECT_LT(at_500[0].load, kMaxBusLoad);
 }
 
 TEST(BusBudget, SlowerBitrateRaisesTheLoad) {
-  RigConfig cfg;
-  cfg.can.buses[0].bitrate_bps = 500'000;
-  const auto b = bus_budget(cfg, 1000.0);
+  CanConfig can;
+  can.buses[0].bitrate_bps = 500'000;
+  const auto b = bus_budget(can, 1000.0);
   EXPECT_NEAR(b[0].load, 2 * b[1].load, 1e-12);
 }
 

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <memory>
 
-#include "firmware/sim_run.hpp"
+#include "app/sim_run.hpp"
 #include "firmware/telemetry_log.hpp"
 #include "loader/config.hpp"
 // Last: it replaces malloc, whose declarations the headers above bring in.

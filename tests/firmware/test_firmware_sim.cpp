@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <vector>
 
-#include "firmware/sim_run.hpp"
+#include "app/sim_run.hpp"
 #include "loader/config.hpp"
 #include "rig_configs.hpp"
 

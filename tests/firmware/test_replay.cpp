@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "app/sim_run.hpp"
 #include "firmware/bus_recorder.hpp"
-#include "firmware/sim_run.hpp"
 #include "hal/candump.hpp"
 #include "hal/odrive_can.hpp"
 #include "loader/config.hpp"
@@ -93,7 +93,7 @@ TEST(Replay, RecordedSimRunReplaysToTheFirmwaresOwnEstimatesDuringTracking) {
   rows.reserve(10000);
   ReplayOptions ro;
   ro.controller = ControllerKind::kDoNftsmc;
-  const ReplaySummary s = replay_candump(cfg, log, ro, [&rows](const ReplayRow& x) { rows.push_back(x); });
+  const ReplaySummary s = replay_candump(cfg.firmware(), log, ro, [&rows](const ReplayRow& x) { rows.push_back(x); });
   EXPECT_EQ(s.mapping, "by name");
   EXPECT_EQ(s.bus_interfaces, (std::vector<std::string>{"A", "B"}));
   EXPECT_EQ(s.frames, recorded.rows_written);
@@ -186,7 +186,7 @@ TEST(Replay, MalformedLineIsRefusedNamingTheFileAndTheLine) {
     out << "(0000000001.000270) A 049#000000000000000\n";  // odd number of digits
   }
   try {
-    (void)replay_candump(paper_config(), p, ReplayOptions{}, {});
+    (void)replay_candump(paper_config().firmware(), p, ReplayOptions{}, {});
     FAIL() << "a malformed line was accepted";
   } catch (const std::runtime_error& e) {
     const std::string what = e.what();
@@ -198,7 +198,7 @@ TEST(Replay, MalformedLineIsRefusedNamingTheFileAndTheLine) {
 TEST(Replay, InterfacesMapByExplicitListByBusNameOrFirstAppearance) {
   const RigConfig cfg = paper_config();
   const std::filesystem::path p = temp_path("map.log");
-  auto run = [&](const ReplayOptions& o) { return replay_candump(cfg, p, o, {}); };
+  auto run = [&](const ReplayOptions& o) { return replay_candump(cfg.firmware(), p, o, {}); };
 
   write_rest_log(p, "A", "B", 20, /*b_first=*/true);  // bus B's frames come first
   ReplaySummary s = run({});
@@ -256,7 +256,8 @@ TEST(Replay, TorqueCommandsBecomeTensionsAndAFixedRateSetsTheEvaluations) {
           << "\n";
   }
   std::vector<ReplayRow> rows;
-  const ReplaySummary s = replay_candump(cfg, p, ReplayOptions{}, [&rows](const ReplayRow& r) { rows.push_back(r); });
+  const ReplaySummary s =
+      replay_candump(cfg.firmware(), p, ReplayOptions{}, [&rows](const ReplayRow& r) { rows.push_back(r); });
   ASSERT_EQ(rows.size(), 101u);
   EXPECT_EQ(s.frames_torque, 4u);
   for (int i = 0; i < 4; ++i) {
@@ -271,7 +272,7 @@ TEST(Replay, TorqueCommandsBecomeTensionsAndAFixedRateSetsTheEvaluations) {
   ReplayOptions fixed;
   fixed.rate_hz = 250.0;
   std::vector<ReplayRow> slow;
-  (void)replay_candump(cfg, p, fixed, [&slow](const ReplayRow& r) { slow.push_back(r); });
+  (void)replay_candump(cfg.firmware(), p, fixed, [&slow](const ReplayRow& r) { slow.push_back(r); });
   ASSERT_GE(slow.size(), 25u);
   for (std::size_t k = 1; k < slow.size(); ++k) EXPECT_NEAR(slow[k].t_s - slow[k - 1].t_s, 4e-3, 1e-9);
   std::filesystem::remove(p);

@@ -13,7 +13,7 @@ using odrive::AxisState;
 odrive::Decoded rx(const CanFrame& f) { return odrive::decode_any(f); }
 
 TEST(WinchDrive, HeartbeatSetsAxisStateErrorAndTime) {
-  WinchDrive d(2, 1, WinchParams{});
+  WinchDrive d(2, 1);
   EXPECT_FALSE(d.alive(0, 1'000'000));
   odrive::Heartbeat hb;
   hb.axis_state = AxisState::kClosedLoopControl;
@@ -29,7 +29,7 @@ TEST(WinchDrive, HeartbeatSetsAxisStateErrorAndTime) {
 }
 
 TEST(WinchDrive, EncoderEstimatesAreStoredInMotorTurns) {
-  WinchDrive d(0, 0, WinchParams{});
+  WinchDrive d(0, 0);
   EXPECT_TRUE(d.handle(0, rx(odrive::encode(0, odrive::EncoderEstimates{12.5f, -0.25f})), 1'000));
   EXPECT_TRUE(d.status().encoder_seen);
   EXPECT_DOUBLE_EQ(d.status().motor_turns, 12.5);
@@ -39,14 +39,14 @@ TEST(WinchDrive, EncoderEstimatesAreStoredInMotorTurns) {
 }
 
 TEST(WinchDrive, FramesForAnotherNodeOrBusAreNotTaken) {
-  WinchDrive d(1, 0, WinchParams{});
+  WinchDrive d(1, 0);
   EXPECT_FALSE(d.handle(0, rx(odrive::encode(2, odrive::EncoderEstimates{1.0f, 0.0f})), 0));
   EXPECT_FALSE(d.handle(1, rx(odrive::encode(1, odrive::EncoderEstimates{1.0f, 0.0f})), 0));  // other bus
   EXPECT_FALSE(d.status().encoder_seen);
 }
 
 TEST(WinchDrive, NonFiniteOrMalformedFramesAreCountedAndNeverUsed) {
-  WinchDrive d(1, 0, WinchParams{});
+  WinchDrive d(1, 0);
   CanFrame f = odrive::encode(1, odrive::EncoderEstimates{1.0f, 0.0f});
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::memcpy(f.data.data(), &nan, 4);
@@ -60,12 +60,10 @@ TEST(WinchDrive, NonFiniteOrMalformedFramesAreCountedAndNeverUsed) {
 }
 
 TEST(WinchDrive, TorqueFrameCarriesTheMotorTorqueForItsNode) {
-  WinchParams w;
-  w.direction = -1;
-  w.drum_radius_m = 0.02;
-  WinchDrive d(3, 0, w);
-  const double torque = motor_torque_for_tension_Nm(w, 10.0);
-  EXPECT_GT(torque, 0.0);  // direction -1: holding tension is a positive torque
+  // The drive speaks Nm: the tension -> torque conversion is the firmware's
+  // (control/winch_units.hpp, tested in tests/control).
+  WinchDrive d(3, 0);
+  const double torque = -0.2468;
   const odrive::Decoded back = rx(d.torque_frame(torque));
   ASSERT_EQ(back.status, odrive::DecodeStatus::kOk);
   EXPECT_EQ(back.node, 3);
@@ -73,7 +71,7 @@ TEST(WinchDrive, TorqueFrameCarriesTheMotorTorqueForItsNode) {
 }
 
 TEST(WinchDrive, ArmingFramesAreTheOdriveCommands) {
-  WinchDrive d(4, 0, WinchParams{});
+  WinchDrive d(4, 0);
   EXPECT_EQ(rx(d.clear_errors_frame()).cmd, odrive::Cmd::kClearErrors);
   const auto mode = rx(d.torque_mode_frame());
   ASSERT_EQ(mode.status, odrive::DecodeStatus::kOk);

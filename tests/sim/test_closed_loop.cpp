@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "app/scenario_choice.hpp"
 #include "loader/config.hpp"
 #include "rig_configs.hpp"
 #include "sim/runner.hpp"
@@ -27,7 +28,7 @@ Metrics run(const RigConfig& cfg, const std::string& scenario, ControllerKind la
   opt.plant = plant;
   opt.rate_hz = rate_hz;
   opt.keep_log = false;
-  return run_closed_loop(cfg, sc, opt).metrics;
+  return run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt).metrics;
 }
 
 TEST(PaperScenario, DoNftsmcOnTheIdealPlantMeetsThePapersFigures) {
@@ -122,7 +123,7 @@ TEST(Runner, ControllerNeverSeesTheTrueStateOnlyEncoders) {
   RunOptions opt;
   opt.plant = PlantKind::kWinch;
   opt.duration_s = 6.0;
-  const RunResult r = run_closed_loop(cfg, sc, opt);
+  const RunResult r = run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt);
   ASSERT_FALSE(r.log.empty());
   double max_gap = 0.0;
   for (const LogRow& row : r.log) max_gap = std::max(max_gap, (row.p_WG_est_m - row.p_WG_m).norm());
@@ -135,7 +136,7 @@ TEST(Runner, LogHasOneRowPerControlPeriod) {
   RunOptions opt;
   opt.rate_hz = 500.0;
   opt.duration_s = 2.0;
-  const RunResult r = run_closed_loop(cfg, sc, opt);
+  const RunResult r = run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt);
   ASSERT_EQ(r.log.size(), 1000u);
   EXPECT_DOUBLE_EQ(r.log[1].t_s - r.log[0].t_s, 2e-3);
   EXPECT_EQ(std::string(log_csv_header()).substr(0, 20), "t_s,x_m,y_m,z_m,xd_m");
@@ -153,7 +154,7 @@ TEST(Runner, RefusesAReferenceThatLeavesTheWorkspaceBeforeAnyMotion) {
   const Scenario sc = make_scenario("paper", cfg.model);
   RunOptions opt;
   try {
-    (void)run_closed_loop(cfg, sc, opt);
+    (void)run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt);
     FAIL() << "expected the run to be refused";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("outside workspace"), std::string::npos) << e.what();
@@ -171,11 +172,11 @@ TEST(RealisticRig, DoNftsmcFollowsTheWaypointLoopOnTheWinchPlantWithSensorEffect
   // 2 kg grab, 3 mm Dyneema, real motor torque limit, quantised encoders,
   // PLL velocity, one-period delays each way (config/realistic.yaml).
   RigConfig cfg = testing::rig_with_tuned_gains("realistic");
-  const Scenario sc = make_scenario("csv", cfg.model, kSource / "config/trajectories/realistic_loop.csv");
+  const Scenario sc = choose_scenario("csv", cfg.model, kSource / "config/trajectories/realistic_loop.csv");
   RunOptions opt;
   opt.plant = PlantKind::kWinch;
   opt.keep_log = false;
-  const Metrics m = run_closed_loop(cfg, sc, opt).metrics;
+  const Metrics m = run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt).metrics;
   ASSERT_FALSE(m.diverged);
   EXPECT_LT(m.rms_position_error_m.norm(), 2e-3);
   EXPECT_EQ(m.tension_infeasible_cycles, 0);

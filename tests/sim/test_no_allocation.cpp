@@ -16,6 +16,7 @@
 
 #include "control/cycle.hpp"
 #include "control/kinematics.hpp"
+#include "loader/config.hpp"
 #include "sim/runner.hpp"
 #include "sim/scenario.hpp"
 
@@ -63,7 +64,7 @@ TEST_P(EveryLawEveryPlant, ClosedLoopRunAllocatesNothingInTheLoop) {
   opt.cycle.velocity_cutoff_hz = 50.0;
   opt.on_loop_begin = &begin;
   opt.on_loop_end = &end;
-  const RunResult r = run_closed_loop(cfg, sc, opt);
+  const RunResult r = run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt);
   EXPECT_GT(r.metrics.tension_infeasible_cycles, 0) << "the run should pass through saturation";
   EXPECT_EQ(g_allocation_count.load(), 0);
 }

@@ -170,7 +170,7 @@ class Bench {
       : cfg_(cfg),
         pairs_(make_pairs(cfg.can.buses.size(), &now_ns_)),
         rig_ends_(rig_ends(pairs_)),
-        rig_(cfg, plant, rig_ends_, faults, d, start.value_or(cfg.model.p_WHome)) {
+        rig_(cfg.model, cfg.can, cfg.sim, plant, rig_ends_, faults, d, start.value_or(cfg.model.p_WHome)) {
     rig_.start_hanging();  // the support is tested on its own (GrabRestsOnItsSupport...)
   }
 
@@ -515,7 +515,7 @@ TEST(SimulatedRig, GrabRestsOnItsSupportUntilTheCablesCarryItsWeight) {
     fw_ends.push_back(&wires.back()->endpoint(0));
     rig_ends.push_back(&wires.back()->endpoint(1));
   }
-  SimulatedRig rig(cfg, PlantKind::kIdeal, rig_ends, RigFaults{}, DisturbanceParams{}, home);
+  SimulatedRig rig(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, rig_ends, RigFaults{}, DisturbanceParams{}, home);
   auto to_all = [&](auto msg) {
     for (const DriveConfig& d : cfg.can.drives) (void)fw_ends[d.bus]->send(odrive::encode(d.node_id, msg));
   };
@@ -549,7 +549,7 @@ TEST(SimulatedRig, GrabRestsOnItsSupportUntilArmedWhateverTheBrakes) {
     std::int64_t clock_ns = 0;
     std::vector<std::unique_ptr<LoopbackPair>> pairs = make_pairs(cfg.can.buses.size(), &clock_ns);
     const std::vector<CanBus*> ends = rig_ends(pairs);
-    SimulatedRig rig(cfg, PlantKind::kIdeal, ends, {}, {}, cfg.model.p_WHome);
+    SimulatedRig rig(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, ends, {}, {}, cfg.model.p_WHome);
     for (int k = 0; k < 200; ++k, clock_ns += kStep_ns) rig.step(clock_ns, 1e-3);
     EXPECT_TRUE(rig.held()) << brakes;  // idle from the start, on its support
     EXPECT_EQ(rig.truth().p_WG_m, cfg.model.p_WHome) << brakes;
@@ -939,20 +939,25 @@ TEST(SimulatedRigFaults, InvalidFaultsAndBusCountsAreRejectedAtConstruction) {
   LoopbackPair a("A", &clock), b("B", &clock);
   std::array<CanBus*, 2> two{&a.rig, &b.rig};
   std::array<CanBus*, 1> one{&a.rig};
-  EXPECT_THROW(SimulatedRig(cfg, PlantKind::kIdeal, one, {}, {}, cfg.model.p_WHome), std::invalid_argument);
+  EXPECT_THROW(SimulatedRig(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, one, {}, {}, cfg.model.p_WHome),
+               std::invalid_argument);
   RigFaults f;
   f.frame_drop_rate = 1.5;
-  EXPECT_THROW(SimulatedRig(cfg, PlantKind::kIdeal, two, f, {}, cfg.model.p_WHome), std::invalid_argument);
+  EXPECT_THROW(SimulatedRig(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, two, f, {}, cfg.model.p_WHome),
+               std::invalid_argument);
   f = {};
   f.silent_axis = 4;
-  EXPECT_THROW(SimulatedRig(cfg, PlantKind::kIdeal, two, f, {}, cfg.model.p_WHome), std::invalid_argument);
+  EXPECT_THROW(SimulatedRig(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, two, f, {}, cfg.model.p_WHome),
+               std::invalid_argument);
   f = {};
   f.bus_off_bus = 2;
-  EXPECT_THROW(SimulatedRig(cfg, PlantKind::kIdeal, two, f, {}, cfg.model.p_WHome), std::invalid_argument);
+  EXPECT_THROW(SimulatedRig(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, two, f, {}, cfg.model.p_WHome),
+               std::invalid_argument);
   RigConfig dup = cfg;
   dup.can.drives[1].node_id = 0;  // two node 0 on bus A
-  EXPECT_THROW(SimulatedRig(dup, PlantKind::kIdeal, two, {}, {}, cfg.model.p_WHome), std::invalid_argument);
-  EXPECT_NO_THROW(SimulatedRig(cfg, PlantKind::kWinch, two, {}, {}, cfg.model.p_WHome));
+  EXPECT_THROW(SimulatedRig(dup.model, dup.can, dup.sim, PlantKind::kIdeal, two, {}, {}, cfg.model.p_WHome),
+               std::invalid_argument);
+  EXPECT_NO_THROW(SimulatedRig(cfg.model, cfg.can, cfg.sim, PlantKind::kWinch, two, {}, {}, cfg.model.p_WHome));
 }
 
 // ---------------------------------------------------------------------------
@@ -1090,7 +1095,7 @@ TEST(SimulatedRigOverVirtualBus, ArmsHoldsAndReportsWithWireDelays) {
   VirtualBus bus_b(clock, vc);
   std::array<CanBus*, 2> rig_side{&bus_a.endpoint(1), &bus_b.endpoint(1)};
   std::array<CanBus*, 2> host_side{&bus_a.endpoint(0), &bus_b.endpoint(0)};
-  SimulatedRig rig(cfg, PlantKind::kIdeal, rig_side, {}, {}, cfg.model.p_WHome);
+  SimulatedRig rig(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, rig_side, {}, {}, cfg.model.p_WHome);
   const Vec4 hold = holding_torques_Nm(cfg.model, cfg.model.p_WHome, 1.0);
 
   std::array<odrive::Heartbeat, kNumCables> last_hb{};

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <string>
 
+#include "app/scenario_choice.hpp"
 #include "control/trajectory_verify.hpp"
 #include "loader/config.hpp"
 
@@ -46,14 +47,14 @@ TEST(ShippedScenarios, PaperReferencesStayWellInsideTheTensionBoundsOfThePaperRi
 
 TEST(ShippedScenarios, SquareLoopCsvPassesVerificationOnThePaperRig) {
   const RigConfig cfg = load_rig_config(kSource / "config/paper.yaml");
-  const Scenario sc = make_scenario("csv", cfg.model, kSource / "config/trajectories/square.csv");
+  const Scenario sc = choose_scenario("csv", cfg.model, kSource / "config/trajectories/square.csv");
   const TrajectoryVerdict v = verify(cfg.model, sc);
   EXPECT_TRUE(v.ok) << v.message;
 }
 
 TEST(ShippedScenarios, RealisticLoopCsvAndHoldPassVerificationOnTheRealisticRig) {
   const RigConfig cfg = load_rig_config(kSource / "config/realistic.yaml");
-  const Scenario loop = make_scenario("csv", cfg.model, kSource / "config/trajectories/realistic_loop.csv");
+  const Scenario loop = choose_scenario("csv", cfg.model, kSource / "config/trajectories/realistic_loop.csv");
   const TrajectoryVerdict v_loop = verify(cfg.model, loop);
   EXPECT_TRUE(v_loop.ok) << v_loop.message;
   EXPECT_LE(v_loop.max_tension_N, cfg.model.tension_max_N);

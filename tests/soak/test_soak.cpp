@@ -22,9 +22,9 @@
 #include <random>
 #include <vector>
 
+#include "app/sim_run.hpp"
 #include "control/trajectory.hpp"
 #include "control/trajectory_verify.hpp"
-#include "firmware/sim_run.hpp"
 #include "loader/config.hpp"
 #include "rig_configs.hpp"
 

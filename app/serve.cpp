@@ -1,4 +1,4 @@
-#include "sim/serve.hpp"
+#include "app/serve.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -17,7 +17,7 @@ ServeResult serve_rig(const RigConfig& cfg, const std::vector<std::string>& ifac
   std::vector<CanBus*> buses;
   for (std::size_t b = 0; b < cfg.can.buses.size(); ++b)
     buses.push_back(sockets[std::min(b, sockets.size() - 1)].get());
-  SimulatedRig rig(cfg, opt.plant, buses, opt.faults, opt.disturbance, cfg.model.p_WHome);
+  SimulatedRig rig(cfg.model, cfg.can, cfg.sim, opt.plant, buses, opt.faults, opt.disturbance, cfg.model.p_WHome);
 
   std::FILE* log = nullptr;
   if (!opt.truth_log.empty()) {

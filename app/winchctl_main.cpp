@@ -16,13 +16,14 @@
 
 #include <signal.h>  // sigaction
 
+#include "app/scenario_choice.hpp"
+#include "app/sim_run.hpp"
 #include "control/trajectory_verify.hpp"
 #include "firmware/bus_budget.hpp"
 #include "firmware/bus_recorder.hpp"
 #include "firmware/firmware_log.hpp"
 #include "firmware/realtime.hpp"
 #include "firmware/replay.hpp"
-#include "firmware/sim_run.hpp"
 #include "firmware/telemetry_log.hpp"
 #include "hal/clock.hpp"
 #include "hal/socketcan_bus.hpp"
@@ -307,14 +308,14 @@ int main(int argc, char** argv) {
       }
       std::unique_ptr<Vec3> home;  // --scenario / --trajectory: the run started at its start (as --sim)
       if (scenario_opt->count() > 0 || traj_opt->count() > 0)
-        home = std::make_unique<Vec3>(make_scenario(scenario_name, cfg.model, trajectory_csv).p_WG_start_m);
+        home = std::make_unique<Vec3>(choose_scenario(scenario_name, cfg.model, trajectory_csv).p_WG_start_m);
       return run_replay(cfg, replay_path, can_ifaces, rate_hz, controller_str, home.get(), out);
     }
     const double rate = rate_hz > 0 ? rate_hz : (cfg.can.buses.size() >= 2 ? 1000.0 : 500.0);
     // Bus budget before anything is sent: refuse a configuration above 90 %
     // (for --can, per interface in run_on_can).
     bool over = false;
-    for (const BusBudget& b : sim ? bus_budget(cfg, rate) : std::vector<BusBudget>{}) {
+    for (const BusBudget& b : sim ? bus_budget(cfg.can, rate) : std::vector<BusBudget>{}) {
       std::printf("bus %s: %d drive(s), worst-case load %.1f %% of %u bit/s at %.0f Hz\n", b.name.c_str(), b.drives,
                   100.0 * b.load, b.bitrate_bps, rate);
       over = over || b.load > kMaxBusLoad;
@@ -337,7 +338,7 @@ int main(int argc, char** argv) {
                      scenario_name.c_str());
         return 2;
       }
-      const Scenario sc = make_scenario(scenario_name, cfg.model, trajectory_csv);
+      const Scenario sc = choose_scenario(scenario_name, cfg.model, trajectory_csv);
       // The firmware takes the grab to be at home at power-up: a path that
       // starts elsewhere would begin with a jump.
       const Vec3 start_m = sc.trajectory->sample(0.0).p_WD_m;
@@ -362,7 +363,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "winchctl: unknown scenario '%s'\n", scenario_name.c_str());
       return 2;
     }
-    const Scenario sc = make_scenario(scenario_name, cfg.model, trajectory_csv);
+    const Scenario sc = choose_scenario(scenario_name, cfg.model, trajectory_csv);
     if (duration_s < 0) duration_s = sc.trajectory->end_time_s();
     if (!trajectory_accepted(cfg, *sc.trajectory, duration_s, rate, from_csv ? trajectory_csv : scenario_name))
       return 2;
@@ -484,7 +485,7 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   std::vector<std::size_t> iface_of_bus(cfg.can.buses.size());
   for (std::size_t b = 0; b < iface_of_bus.size(); ++b) iface_of_bus[b] = std::min(b, ifaces.size() - 1);
   bool over = false;
-  for (const BusBudget& b : bus_budget(cfg, fs.rate_hz, iface_of_bus, ifaces)) {
+  for (const BusBudget& b : bus_budget(cfg.can, fs.rate_hz, iface_of_bus, ifaces)) {
     std::printf("%s: %d drive(s), worst-case load %.1f %%\n", b.name.c_str(), b.drives, 100.0 * b.load);
     over = over || b.load > kMaxBusLoad;
   }
@@ -520,7 +521,7 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
     per_iface.push_back(recorder ? &recorder->wrap(*sockets[i], recorder_clock, ifaces[i]) : sockets[i].get());
   std::vector<CanBus*> buses;
   for (std::size_t b = 0; b < cfg.can.buses.size(); ++b) buses.push_back(per_iface[iface_of_bus[b]]);
-  Firmware fw(cfg, buses, *sc.trajectory, fs);
+  Firmware fw(cfg.firmware(), buses, *sc.trajectory, fs);
   const std::string main_log = out.main_log();
   std::unique_ptr<TelemetryLog<FirmwareLogRow>> tlog;
   if (!main_log.empty()) {
@@ -701,7 +702,7 @@ int run_replay(const RigConfig& cfg_in, const std::string& log_path, const std::
   std::uint64_t rows = 0;
   ReplaySummary s;
   try {
-    s = replay_candump(cfg, log_path, ro, [f, &rows](const ReplayRow& r) {
+    s = replay_candump(cfg.firmware(), log_path, ro, [f, &rows](const ReplayRow& r) {
       if (g_stop.load()) throw Interrupted{};
       if (f != nullptr) write_replay_csv_row(f, r);
       ++rows;

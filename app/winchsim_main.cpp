@@ -14,12 +14,13 @@
 #include <sstream>
 #include <string>
 
+#include "app/compare.hpp"
+#include "app/scenario_choice.hpp"
+#include "app/serve.hpp"
 #include "loader/config.hpp"
-#include "sim/compare.hpp"
 #include "sim/plots.hpp"
 #include "sim/runner.hpp"
 #include "sim/scenario.hpp"
-#include "sim/serve.hpp"
 
 namespace fs = std::filesystem;
 using namespace cdpr;
@@ -133,7 +134,7 @@ int main(int argc, char** argv) {
     if (*run) {
       RigConfig cfg = load_rig_config(config_path);
       if (!gains_path.empty()) load_gains_file(gains_path, cfg.gains);
-      Scenario sc = make_scenario(scenario_name, cfg.model, trajectory_csv);
+      Scenario sc = choose_scenario(scenario_name, cfg.model, trajectory_csv);
       RunOptions opt;
       if (!parse_plant_name(plant_str, opt.plant) || !parse_controller_name(controller_str, opt.controller)) return 2;
       opt.rate_hz = rate_hz;
@@ -142,7 +143,7 @@ int main(int argc, char** argv) {
       opt.cycle.velocity_cutoff_hz = velocity_cutoff_hz;
       opt.cycle.latency_compensation_s = latency_s;
       opt.keep_log = !log_path.empty() || !plots_dir.empty();
-      const RunResult res = run_closed_loop(cfg, sc, opt);
+      const RunResult res = run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt);
       print_summary(res.metrics);
       if (!metrics_path.empty()) {
         write_text_file(metrics_path, metrics_to_json(res.metrics).dump(2) + "\n");
@@ -163,7 +164,7 @@ int main(int argc, char** argv) {
         if (opt.controller != ControllerKind::kFtsmc) {
           RunOptions o2 = opt;
           o2.controller = ControllerKind::kFtsmc;
-          const RunResult ref = run_closed_loop(cfg, sc, o2);
+          const RunResult ref = run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, o2);
           const std::string ftsmc_log = (fs::path(plots_dir) / "ftsmc_log.csv").string();
           write_log_csv(ftsmc_log, ref.log);
           compare_args = " --compare " + shell_quote(ftsmc_log) + " --compare-label ftsmc";

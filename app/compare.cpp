@@ -1,4 +1,4 @@
-#include "sim/compare.hpp"
+#include "app/compare.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -24,7 +24,7 @@ Metrics run_case(const RigConfig& base, const CompareCase& c, ControllerKind law
   opt.controller = law;
   opt.keep_log = false;
   opt.cycle.latency_compensation_s = c.latency_compensation_s;
-  return run_closed_loop(cfg, sc, opt).metrics;
+  return run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt).metrics;
 }
 
 SimParams with_sensor_effects(SimParams s) {

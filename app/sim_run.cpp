@@ -1,4 +1,4 @@
-#include "firmware/sim_run.hpp"
+#include "app/sim_run.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -32,13 +32,14 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
   }
   RigConfig rig_cfg = opt.rig_config ? *opt.rig_config : cfg;
   rig_cfg.model.p_WHome = sc.p_WG_start_m;
-  SimulatedRig rig(rig_cfg, opt.plant, rig_buses, opt.faults, sc.disturbance, sc.p_WG_start_m);
+  SimulatedRig rig(rig_cfg.model, rig_cfg.can, rig_cfg.sim, opt.plant, rig_buses, opt.faults, sc.disturbance,
+                   sc.p_WG_start_m);
   FirmwareSettings fs = opt.firmware;
   std::vector<CanBus*> fw_view = fw_buses;  // what the firmware is given
   if (opt.wrap_bus != nullptr)
     for (std::size_t b = 0; b < fw_view.size(); ++b)
       fw_view[b] = opt.wrap_bus(opt.wrap_context, b, *fw_buses[b], clock);
-  Firmware fw(cfg, fw_view, *sc.trajectory, fs);
+  Firmware fw(cfg.firmware(), fw_view, *sc.trajectory, fs);
 
   const double dt_s = 1.0 / fs.rate_hz;
   const std::int64_t dt_ns = static_cast<std::int64_t>(std::llround(dt_s * 1e9));

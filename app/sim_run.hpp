@@ -14,6 +14,7 @@
 #include "firmware/firmware_log.hpp"
 #include "firmware/loop_timing.hpp"
 #include "hal/clock.hpp"
+#include "loader/config.hpp"
 #include "sim/metrics.hpp"
 #include "sim/odrive_rig.hpp"
 #include "sim/runner.hpp"

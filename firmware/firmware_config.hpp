@@ -1,0 +1,63 @@
+// What the firmware is told about the rig: the model, the laws' gains, the
+// drives on the buses (hal/can_config.hpp) and the safety rules (config
+// `safety:`, docs/safety.md). Filled by the loader at start-up; the firmware,
+// its pre-flight checks and the replay are built from it.
+#pragma once
+
+#include <cstdint>
+
+#include "control/controller.hpp"
+#include "control/rig_model.hpp"
+#include "hal/can_config.hpp"
+
+namespace cdpr {
+
+// Fault detection thresholds and reactions (config `safety:`, docs/safety.md).
+struct SafetyConfig {
+  // Where the grab is set down at the end of a run and after a fault with
+  // trustworthy feedback. Unset: below home on the workspace floor.
+  bool landing_set = false;
+  Vec3 landing_m = Vec3::Zero();
+  double landing_speed_mps = 1.0;  // peak speed of the landing path
+  double unload_s = 0.5;           // landed: tensions ramp to zero over this, then disarm
+  double fault_hold_s = 0.5;       // a fault with trustworthy feedback: hold this long, then land
+  // A fault without trustworthy feedback on a rig where not every winch has
+  // a brake: the tensions that hold the grab's weight at its last trusted
+  // position are held (open loop) this long, then every drive is disarmed.
+  double open_loop_hold_s = 0.5;
+  // A fault with trustworthy feedback stops the reference at this
+  // deceleration (the end of a trajectory uses the gentler 5 m/s^2).
+  double fault_stop_decel_mps2 = 15.0;
+  // Before motion (winchctl): a stop may miss the force m (a + g) it wants
+  // by at most this fraction of the grab's weight where the cables cannot
+  // reach it (its deceleration then errs by at most this many g).
+  double stop_force_tolerance = 0.05;
+  int encoder_bridge_cycles = 20;      // missing estimates bridged by prediction this many periods, then FAULT
+  double infeasible_max_s = 0.25;      // tensions infeasible (saturated) longer than this while TRACKING: FAULT
+  double workspace_margin_m = 0.1;     // FK estimate outside the workspace box by more: FAULT
+  double speed_margin = 1.25;          // estimated speed above limits.max_speed_mps times this: FAULT
+  double slack_rate_mps = 0.05;        // a cable at its tension floor paying out faster than this ...
+  double slack_s = 0.05;               // ... for this long is slack: FAULT
+  int send_failure_periods = 10;       // consecutive periods in which a bus refused a frame: FAULT
+  std::uint64_t rx_overflow_max = 32;  // frames lost to receive-queue overflow: FAULT above
+  double error_passive_max_s = 0.5;    // a bus error-passive this long: FAULT
+  int overrun_periods = 20;            // consecutive loop overruns: FAULT
+  double fk_residual_max_m = 5e-3;     // lengths that do not meet in one point by more than this ...
+  double fk_residual_s = 0.1;          // ... for this long (a slipping drum, a wrong length): FAULT
+};
+
+// The firmware's whole view of the rig.
+struct FirmwareConfig {
+  RigModel model{};
+  ControllerGains gains{};
+  CanConfig can{};
+  SafetyConfig safety{};
+};
+
+// The landing pose in effect: safety.landing_m, or below home on the floor.
+[[nodiscard]] inline Vec3 landing_pose_m(const RigModel& model, const SafetyConfig& safety) noexcept {
+  return safety.landing_set ? safety.landing_m : Vec3(model.p_WHome.x(), model.p_WHome.y(), model.workspace_min_m.z());
+}
+[[nodiscard]] inline Vec3 landing_pose_m(const FirmwareConfig& c) noexcept { return landing_pose_m(c.model, c.safety); }
+
+}  // namespace cdpr

@@ -1,0 +1,33 @@
+// How the simulated rig differs from the model the controller is given, and
+// its sensor path (config `sim:`). Filled by the loader at start-up; read by
+// the plants, the sensor model, the closed-loop runner and SimulatedRig.
+#pragma once
+
+namespace cdpr {
+
+// What the simulated rig does differently from the model the controller
+// uses (the model error the observer must absorb).
+struct ModelError {
+  double mass_fraction = 0.0;         // true mass = model mass * (1 + mass_fraction)
+  double drum_radius_fraction = 0.0;  // true drum radius = nominal * (1 + fraction) (winch plant)
+};
+
+// Sensor path of the simulated rig (applies to every plant).
+struct SensorParams {
+  bool quantise_encoders = false;          // round motor turns to encoder counts
+  double encoder_pll_bandwidth_rad_s = 0;  // > 0: velocity from an ODrive-style PLL on the
+                                           // (quantised) position; 0: exact turn rate
+  int measurement_delay_periods = 0;       // encoder samples reach the controller k periods late
+  int command_delay_periods = 0;           // torque commands act k periods late
+};
+
+struct SimParams {
+  double substep_s = 5e-4;  // RK4 step of the winch plant (the ideal plant uses max(this, 1 ms))
+  ModelError model_error{};
+  SensorParams sensors{};
+  // The floor of the simulated rig (SimulatedRig; `winchsim run`, the
+  // paper's experiment, has none): contact height in W.
+  double floor_z_m = 0.0;
+};
+
+}  // namespace cdpr
