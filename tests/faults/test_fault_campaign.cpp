@@ -15,6 +15,9 @@
 #include <string>
 #include <vector>
 
+#include "control/controller.hpp"
+#include "control/cycle.hpp"
+#include "control/kinematics.hpp"
 #include "firmware/sim_run.hpp"
 #include "loader/config.hpp"
 #include "rig_configs.hpp"
@@ -53,9 +56,14 @@ void write_case_csv(const std::string& name, double fault_t_s) {
 struct Case {
   std::string name;
   FirmwareSimResult r;
-  double sag_m = 0.0;       // travel: largest distance from where the grab was at detection, before any landing
-  double fault_t_s = -1.0;  // detection, since power-up
-  double end_z_m = 0.0;     // where it ends
+  double sag_m = 0.0;              // travel: largest distance from where the grab was at detection, before any landing
+  double fault_t_s = -1.0;         // detection, since power-up
+  double end_z_m = 0.0;            // where it ends
+  std::size_t detect_row = 0;      // g_rows index of the first row with a fault (g_rows.size(): none)
+  FirmwareSettings settings;       // what the firmware ran with
+  RigConfig told;                  // the rig file the firmware was told
+  double disturbance_max_N = 0.0;  // bound on the rig's disturbance force (the scenario's)
+  [[nodiscard]] double dt_s() const { return 1.0 / settings.rate_hz; }
 };
 
 // Runs paper-smooth (or `scenario`) with the faults; the rig file the
@@ -82,6 +90,10 @@ Case run_case(const std::string& name, const RigConfig& hardware, const RigFault
   g_rows.reserve(static_cast<std::size_t>((duration_s + 60.0) * 1000.0));
   Case c;
   c.name = name;
+  c.settings = opt.firmware;
+  c.told = fw_cfg;
+  // paper-smooth's disturbance: a sinusoid and a constant, no noise or payload.
+  c.disturbance_max_N = sc.disturbance.sinus_amplitude_N.norm() + sc.disturbance.constant_N.norm();
   c.r = run_firmware_sim(fw_cfg, sc, opt);
   // Sag: from the detection to the end of the reaction before any landing.
   std::size_t i0 = g_rows.size();
@@ -91,6 +103,7 @@ Case run_case(const std::string& name, const RigConfig& hardware, const RigFault
       break;
     }
   }
+  c.detect_row = i0;
   if (i0 < g_rows.size()) {
     c.fault_t_s = g_rows[i0].fw.fw_t_s;
     const auto& p0 = g_rows[i0].truth.p_WG_m;
@@ -117,6 +130,137 @@ void expect_complete_log(const Case& c) {
   EXPECT_EQ(c.r.log_rows_dropped, 0u);
 }
 
+// The firmware's times come from integer nanoseconds: this absorbs their
+// rounding, nothing more (a period is 1 ms or 10 ms).
+constexpr double kTimeEps_s = 1e-6;
+
+// No fault: none reported, and no row of the log carries one.
+void expect_no_fault(const Case& c) {
+  EXPECT_EQ(c.r.fault, FirmwareFault::kNone) << c.name << ": " << firmware_fault_name(c.r.fault);
+  EXPECT_EQ(c.detect_row, g_rows.size()) << c.name << ": a row carries a fault at " << c.fault_t_s << " s";
+}
+
+// The detection, measured from its cause (the injection, or the instant the
+// condition the rule watches first held): not before `min_s`, the rule's own
+// minimum (its timer), so a fault raised before the cause, or early by
+// another rule, fails; and before `max_s`.
+void expect_detected(const Case& c, double cause_s, double min_s, double max_s) {
+  ASSERT_LT(c.detect_row, g_rows.size()) << c.name << ": no row carries a fault";
+  EXPECT_NEAR(c.r.fault_at_s, c.fault_t_s, kTimeEps_s) << c.name << ": the result and the log disagree";
+  const double after_s = c.fault_t_s - cause_s;
+  std::printf("  detected %.1f ms after its cause (at least %.1f ms, less than %.1f ms)\n", 1e3 * after_s, 1e3 * min_s,
+              1e3 * max_s);
+  EXPECT_GE(after_s, min_s - kTimeEps_s) << c.name << ": detected " << after_s
+                                         << " s after its cause, sooner than the rule's " << min_s << " s";
+  EXPECT_LT(after_s, max_s) << c.name << ": detected " << after_s << " s after its cause";
+}
+
+// The rule's timer counts periods from the first one that sees the condition:
+// it fires in the period its count reaches `timer_s`, one period short of
+// timer_s after that first period.
+double timer_min_s(double timer_s, const Case& c) { return timer_s - c.dt_s(); }
+
+// encoder_stale: the silent drive's last estimate arrived at most a period
+// before the injection, and is stale once older than (bridge + 1) periods.
+double stale_min_s(const RigConfig& hw, const Case& c) { return hw.safety.encoder_bridge_cycles * c.dt_s(); }
+
+// fk_residual or slack_cable, whichever fired: its timer from the injection.
+double geometric_min_s(const RigConfig& hw, const Case& c) {
+  return timer_min_s(c.r.fault == FirmwareFault::kFkResidual ? hw.safety.fk_residual_s : hw.safety.slack_s, c);
+}
+
+// The first row at or after `from` whose firmware view meets `pred`, as its
+// time since power-up (-1: none).
+template <typename Pred>
+double first_time_s(std::size_t from, Pred pred) {
+  for (std::size_t i = from; i < g_rows.size(); ++i)
+    if (pred(g_rows[i].fw)) return g_rows[i].fw.fw_t_s;
+  return -1.0;
+}
+
+// The tensions that hold the grab's weight still at p, by the firmware's own
+// cycle on the rig file it was told (ControlCycle::holding_tensions).
+Vec4 holding_tensions_N(const Case& c, const Vec3& p) {
+  const auto law = make_controller(c.settings.controller, c.told.model, c.told.gains);
+  const ControlCycle cycle(c.told.model, *law, c.settings.cycle);
+  return cycle.holding_tensions(p).tension_N;
+}
+
+// Held against the holding tensions computed afresh: the same arithmetic on
+// the same position, so only rounding may differ.
+constexpr double kHeldTensionTol_N = 1e-9;
+
+// FAULT_OPEN_LOOP (reaction hold_open_loop_then_disarm, docs/safety.md): from
+// the detection row the firmware commands, unchanged in every row, the
+// tensions that hold the grab's weight at its last trusted position (the
+// estimate of the last row without a fault), not that row's command, for
+// open_loop_hold_s; then the FAULT row, disarmed.
+struct OpenLoopHold {
+  std::size_t disarm_row = 0;   // the FAULT row
+  double from_command_N = 0.0;  // largest difference between the held tensions and the last trusted command
+};
+
+void expect_weight_held_open_loop(const Case& c, OpenLoopHold* out) {
+  const std::size_t i0 = c.detect_row;
+  ASSERT_GT(i0, 0u) << c.name;
+  ASSERT_LT(i0, g_rows.size()) << c.name << ": no row carries a fault";
+  const FirmwareLogRow& trusted = g_rows[i0 - 1].fw;
+  const Vec3 p_trusted(trusted.p_WG_est_m[0], trusted.p_WG_est_m[1], trusted.p_WG_est_m[2]);
+  const Vec4 want_N = holding_tensions_N(c, p_trusted);
+  const std::array<double, 4>& held_N = g_rows[i0].fw.tension_cmd_N;
+  std::size_t i1 = i0;
+  std::size_t changed = 0;
+  while (i1 < g_rows.size() && static_cast<FirmwareState>(g_rows[i1].fw.state) == FirmwareState::kFaultOpenLoop) {
+    if (g_rows[i1].fw.tension_cmd_N != held_N) ++changed;
+    ++i1;
+  }
+  ASSERT_LT(i1, g_rows.size()) << c.name << ": the log ends in FAULT_OPEN_LOOP";
+  EXPECT_EQ(static_cast<FirmwareState>(g_rows[i1].fw.state), FirmwareState::kFault)
+      << c.name << ": FAULT_OPEN_LOOP ends in " << firmware_state_name(static_cast<FirmwareState>(g_rows[i1].fw.state));
+  EXPECT_EQ(changed, 0u) << c.name << ": rows of FAULT_OPEN_LOOP whose tensions differ from its first row's";
+  const double hold_s = g_rows[i1].fw.fw_t_s - g_rows[i0].fw.fw_t_s;
+  EXPECT_NEAR(hold_s, c.told.safety.open_loop_hold_s, 0.5 * c.dt_s() + kTimeEps_s) << c.name;
+  double force_N[3] = {0.0, 0.0, 0.0};  // W T at the trusted position: the weight, m g up
+  const Mat34 W = structure_matrix(cable_jacobian(c.told.model, p_trusted));
+  double from_command_N = 0.0;
+  for (int i = 0; i < kNumCables; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    EXPECT_NEAR(held_N[k], want_N(i), kHeldTensionTol_N) << c.name << ": cable " << i;
+    for (int a = 0; a < 3; ++a) force_N[a] += W(a, i) * held_N[k];
+    from_command_N = std::max(from_command_N, std::abs(trusted.tension_cmd_N[k] - held_N[k]));
+    EXPECT_EQ(g_rows[i1].fw.tension_cmd_N[k], 0.0) << c.name << ": the FAULT row still commands cable " << i;
+  }
+  const double mg_N = c.told.model.mass_kg * c.told.model.gravity_mps2;
+  EXPECT_LT(std::hypot(force_N[0], force_N[1], force_N[2] - mg_N), 1e-6 * mg_N)
+      << c.name << ": the held tensions do not carry the weight at the trusted position";
+  std::printf("  held %.3f, %.3f, %.3f, %.3f N for %.3f s (last command off by up to %.3f N)\n", held_N[0], held_N[1],
+              held_N[2], held_N[3], hold_s, from_command_N);
+  out->disarm_row = i1;
+  out->from_command_N = from_command_N;
+}
+
+// Travel from the detection to the disarm with the weight held open loop:
+// the held weight cancels gravity, so the grab coasts: at most |v| T +
+// a T^2 / 2 + 5 cm (v its true velocity at detection, T the hold, a the
+// rig's disturbance bound over m), the bound of tests/hil/check_hil.py; and
+// it stays above the floor until the disarm.
+constexpr double kCoastMargin_m = 0.05;
+
+void expect_coasts(const Case& c, std::size_t disarm_row) {
+  const SimLogRow& det = g_rows[c.detect_row];
+  const double hold_s = g_rows[disarm_row].fw.fw_t_s - det.fw.fw_t_s;
+  const double speed_mps = std::hypot(det.truth.v_WG_mps[0], det.truth.v_WG_mps[1], det.truth.v_WG_mps[2]);
+  const double accel_mps2 = c.disturbance_max_N / c.told.model.mass_kg;
+  const double bound_m = speed_mps * hold_s + 0.5 * accel_mps2 * hold_s * hold_s + kCoastMargin_m;
+  std::printf("  travel to the disarm %.0f mm, coasting bound %.0f mm (|v| %.2f m/s for %.3f s)\n", 1e3 * c.sag_m,
+              1e3 * bound_m, speed_mps, hold_s);
+  EXPECT_GT(c.sag_m, 0.0) << c.name;
+  EXPECT_LE(c.sag_m, bound_m) << c.name << ": the grab travelled further than it coasts";
+  double lowest_z_m = 1e30;
+  for (std::size_t i = 0; i <= disarm_row; ++i) lowest_z_m = std::min(lowest_z_m, g_rows[i].truth.p_WG_m[2]);
+  EXPECT_GT(lowest_z_m, c.told.sim.floor_z_m) << c.name << ": on the floor before the disarm";
+}
+
 // Fault time: a fault injected on the rig at `at_s` rig time (rig time ~
 // firmware time here: both start together).
 constexpr double kInject_s = 5.0;  // tracking (which begins at ~1.3 s) at speed
@@ -130,7 +274,7 @@ constexpr double kBrakedSwingBound_m = 1.2;
 TEST(FaultCampaign, NormalEndHoldsThenLandsAtTheLandingPoseAndStops) {
   const Case c = run_case("normal end (no fault)", rig(false), {});
   EXPECT_EQ(c.r.final_state, FirmwareState::kStopped);
-  EXPECT_EQ(c.r.fault, FirmwareFault::kNone);
+  expect_no_fault(c);
   EXPECT_FALSE(c.r.floor_hit);        // only touches down in LANDING
   EXPECT_NEAR(c.end_z_m, 0.0, 2e-3);  // on the floor below home
   expect_complete_log(c);
@@ -140,12 +284,13 @@ TEST(FaultCampaign, SilentDriveWithBrakesIsDetectedAsStaleAndDisarmsOntoTheBrake
   RigFaults f;
   f.silent_axis = 2;
   f.silent_from_s = kInject_s;
-  const Case c = run_case("silent drive, brakes", rig(true), f);
+  const RigConfig hw = rig(true);
+  const Case c = run_case("silent drive, brakes", hw, f);
   EXPECT_EQ(c.r.final_state, FirmwareState::kFault);
   EXPECT_EQ(c.r.fault, FirmwareFault::kEncoderStale);
   EXPECT_EQ(c.r.fault_drive, 2);
   EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
-  EXPECT_LT(c.fault_t_s - kInject_s, 0.03);  // bridge (21 periods) + a period
+  expect_detected(c, kInject_s, stale_min_s(hw, c), 0.03);  // bridge (21 periods) + a period
   // Braked at speed (up to 3.5 m/s) the grab swings on the locked cables:
   // its excursion is bounded by its kinetic energy, and it stays well above the floor.
   EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
@@ -155,16 +300,26 @@ TEST(FaultCampaign, SilentDriveWithBrakesIsDetectedAsStaleAndDisarmsOntoTheBrake
   expect_complete_log(c);
 }
 
-TEST(FaultCampaign, SilentDriveWithoutBrakesHoldsTheLastTensionsForTheBoundedTimeThenDisarms) {
+// Not the last command: a moving grab's last command carries the force that
+// accelerated it, and held it keeps accelerating the grab (docs/safety.md).
+TEST(FaultCampaign, SilentDriveWithoutBrakesHoldsTheWeightAtTheLastTrustedPositionWhileTheGrabCoastsThenDisarms) {
   RigFaults f;
   f.silent_axis = 2;
   f.silent_from_s = kInject_s;
   const RigConfig hw = rig(false);
   const Case c = run_case("silent drive, no brakes", hw, f);
   EXPECT_EQ(c.r.fault, FirmwareFault::kEncoderStale);
+  EXPECT_EQ(c.r.fault_drive, 2);
+  expect_detected(c, kInject_s, stale_min_s(hw, c), 0.03);
   EXPECT_EQ(c.r.reaction, FaultReaction::kHoldOpenLoopThenDisarm);
   EXPECT_NEAR(c.r.fault_reaction_s, hw.safety.open_loop_hold_s, 2e-3);
   EXPECT_EQ(c.r.final_state, FirmwareState::kFault);
+  OpenLoopHold hold;
+  expect_weight_held_open_loop(c, &hold);
+  if (::testing::Test::HasFatalFailure()) return;
+  // At speed the last command is far from the weight: the check tells them apart.
+  EXPECT_GT(hold.from_command_N, 1.0);
+  expect_coasts(c, hold.disarm_row);
   // Without brakes and without trustworthy feedback the grab comes down once
   // the drives are disarmed: the documented cost of a rig without brakes.
   EXPECT_TRUE(c.r.floor_hit);
@@ -186,7 +341,7 @@ TEST(FaultCampaign, SilentDriveAt100HzWhileMovingIsNamedAsStaleNotAsAnotherCable
   EXPECT_EQ(c.r.fault, FirmwareFault::kEncoderStale) << firmware_fault_name(c.r.fault);
   EXPECT_EQ(c.r.fault_drive, 2);
   EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
-  EXPECT_LT(c.fault_t_s - kInject_s, (hw.safety.encoder_bridge_cycles + 2) * 0.01 + 1e-6);
+  expect_detected(c, kInject_s, stale_min_s(hw, c), (hw.safety.encoder_bridge_cycles + 2) * 0.01 + 1e-6);
   EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
   EXPECT_GT(c.r.min_z_m, 0.2);
   EXPECT_FALSE(c.r.floor_hit);
@@ -202,7 +357,7 @@ TEST(FaultCampaign, AxisErrorNamesTheDriveAndItsBitsAndDisarmsOntoTheBrakes) {
   EXPECT_EQ(c.r.fault_drive, 1);
   EXPECT_EQ(c.r.fault_detail, f.error_code);
   EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
-  EXPECT_LT(c.fault_t_s - kInject_s, 0.15);  // the next heartbeat (every 100 ms) carries the bits
+  expect_detected(c, kInject_s, 0.0, 0.15);  // the next heartbeat (every 100 ms) carries the bits
   EXPECT_FALSE(c.r.floor_hit);
   EXPECT_GT(c.end_z_m, 0.3);
   EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
@@ -214,11 +369,12 @@ TEST(FaultCampaign, FrozenEncoderIsCaughtByTheFkResidualWhileMoving) {
   RigFaults f;
   f.frozen_encoder_axis = 0;
   f.frozen_encoder_at_s = kInject_s;
-  const Case c = run_case("frozen encoder", rig(true), f);
+  const RigConfig hw = rig(true);
+  const Case c = run_case("frozen encoder", hw, f);
   EXPECT_TRUE(c.r.fault == FirmwareFault::kFkResidual || c.r.fault == FirmwareFault::kSlackCable)
       << firmware_fault_name(c.r.fault);
   EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
-  EXPECT_LT(c.fault_t_s - kInject_s, 0.3);
+  expect_detected(c, kInject_s, geometric_min_s(hw, c), 0.3);
   EXPECT_FALSE(c.r.floor_hit);
   EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
   EXPECT_GT(c.r.min_z_m, 0.2);
@@ -239,8 +395,8 @@ TEST(FaultCampaign, ARopeSlippingOnItsDrumAtSpeedIsCaughtByTheLengthsDisagreeing
   EXPECT_TRUE(c.r.fault == FirmwareFault::kFkResidual || c.r.fault == FirmwareFault::kSlackCable)
       << firmware_fault_name(c.r.fault);
   EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
-  EXPECT_GE(c.fault_t_s, kInject_s);
-  EXPECT_LT(c.fault_t_s - kInject_s, hw.safety.fk_residual_s + 0.15);  // the drum winds the slip in over ~0.1 s
+  // the drum winds the slip in over ~0.1 s
+  expect_detected(c, kInject_s, geometric_min_s(hw, c), hw.safety.fk_residual_s + 0.15);
   EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
   EXPECT_GT(c.r.min_z_m, 0.2);
   EXPECT_FALSE(c.r.floor_hit);
@@ -255,6 +411,7 @@ TEST(FaultCampaign, ShortBusOffIsBridgedAndTheRunEndsNormally) {
   ff.bus_until_s = kInject_s + 0.01;  // restart-ms = 10
   const Case c = run_case("bus-off 10 ms, recovers", rig(true), {}, ff);
   EXPECT_EQ(c.r.final_state, FirmwareState::kStopped) << firmware_fault_name(c.r.fault);
+  expect_no_fault(c);
   expect_complete_log(c);
 }
 
@@ -263,11 +420,15 @@ TEST(FaultCampaign, LastingBusOffIsAFaultAndDisarmsOntoTheBrakes) {
   ff.bus = 1;
   ff.bus_state = BusState::kBusOff;
   ff.bus_from_s = kInject_s;
-  const Case c = run_case("bus-off, lasting", rig(true), {}, ff);
+  const RigConfig hw = rig(true);
+  const Case c = run_case("bus-off, lasting", hw, {}, ff);
   EXPECT_TRUE(c.r.fault == FirmwareFault::kBusOff || c.r.fault == FirmwareFault::kEncoderStale)
       << firmware_fault_name(c.r.fault);
   EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
-  EXPECT_LT(c.fault_t_s - kInject_s, 0.03);
+  // bus_off: off for the bridge's (bridge + 1) periods; encoder_stale: see kStaleMin_s.
+  const double min_s =
+      c.r.fault == FirmwareFault::kBusOff ? (hw.safety.encoder_bridge_cycles + 1) * c.dt_s() : stale_min_s(hw, c);
+  expect_detected(c, kInject_s, min_s, 0.03);
   EXPECT_FALSE(c.r.floor_hit);
   EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
   EXPECT_GT(c.r.min_z_m, 0.2);
@@ -283,7 +444,8 @@ TEST(FaultCampaign, LongErrorPassiveIsAFault) {
   const Case c = run_case("error-passive, lasting", hw, {}, ff);
   EXPECT_EQ(c.r.fault, FirmwareFault::kBusErrors);
   EXPECT_EQ(c.r.fault_detail, 0u);  // bus index
-  EXPECT_NEAR(c.fault_t_s - kInject_s, hw.safety.error_passive_max_s, 3e-3);
+  // error-passive from the first period that sees it, for error_passive_max_s
+  expect_detected(c, kInject_s, hw.safety.error_passive_max_s, hw.safety.error_passive_max_s + 3e-3);
   EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
   EXPECT_GT(c.r.min_z_m, 0.2);
   expect_complete_log(c);
@@ -293,10 +455,12 @@ TEST(FaultCampaign, OverrunsInARowAreAFaultThatLandsTheGrab) {
   FirmwareSideFaults ff;
   ff.overrun_from_s = kInject_s;
   ff.overrun_until_s = kInject_s + 0.1;
-  const Case c = run_case("20 overruns in a row", rig(false), {}, ff);
+  const RigConfig hw = rig(false);
+  const Case c = run_case("20 overruns in a row", hw, {}, ff);
   EXPECT_EQ(c.r.fault, FirmwareFault::kOverruns);
   EXPECT_EQ(c.r.reaction, FaultReaction::kLand);
-  EXPECT_NEAR(c.fault_t_s - kInject_s, 0.02, 2e-3);
+  // The injection's period is the first overrun; the overrun_periods-th is the fault.
+  expect_detected(c, kInject_s, (hw.safety.overrun_periods - 1) * c.dt_s(), 0.022);
   EXPECT_EQ(c.r.final_state, FirmwareState::kFault);
   EXPECT_FALSE(c.r.floor_hit);  // landed, not dropped
   EXPECT_NEAR(c.end_z_m, 0.0, 2e-3);
@@ -320,7 +484,7 @@ TEST(FaultCampaign, ALoopStallShorterThanTheDrivesWatchdogIsRiddenThrough) {
     error_m = std::max(error_m, std::hypot(p[0] - d[0], p[1] - d[1], p[2] - d[2]));
   }
   std::printf("  largest tracking error in the 0.5 s from the stall %.1f mm\n", 1e3 * error_m);
-  EXPECT_EQ(c.r.fault, FirmwareFault::kNone) << firmware_fault_name(c.r.fault);
+  expect_no_fault(c);
   EXPECT_EQ(c.r.final_state, FirmwareState::kStopped);
   EXPECT_GE(c.r.timing.overruns, 30);
   EXPECT_LT(error_m, 0.05);  // 30 ms on the last setpoints, then the law catches up
@@ -337,7 +501,8 @@ TEST(FaultCampaign, ALoopStallLongerThanTheWatchdogIdlesTheDrivesAndTheBrakesHol
   EXPECT_TRUE(c.r.fault == FirmwareFault::kDriveError || c.r.fault == FirmwareFault::kDriveLeftClosedLoop)
       << firmware_fault_name(c.r.fault);
   EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
-  EXPECT_LT(c.fault_t_s - kInject_s, 0.1 + 0.1 + 2e-3);  // the stall, then at most a heartbeat period
+  // Not before the loop wakes (the stall), then at most a heartbeat period.
+  expect_detected(c, kInject_s, ff.stall_s, 0.1 + 0.1 + 2e-3);
   EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
   EXPECT_GT(c.r.min_z_m, 0.2);
   EXPECT_FALSE(c.r.floor_hit);
@@ -352,6 +517,8 @@ TEST(FaultCampaign, ALoopStallLongerThanTheWatchdogDropsAGrabWithoutBrakes) {
   const Case c = run_case("100 ms loop stall, no brakes", rig(false), {}, ff);
   EXPECT_TRUE(c.r.fault == FirmwareFault::kDriveError || c.r.fault == FirmwareFault::kDriveLeftClosedLoop)
       << firmware_fault_name(c.r.fault);
+  expect_detected(c, kInject_s, ff.stall_s, 0.1 + 0.1 + 2e-3);
+  EXPECT_EQ(c.r.reaction, FaultReaction::kHoldOpenLoopThenDisarm);
   // The drives idled themselves: nothing holds the grab, whatever the
   // firmware commands on waking. The watchdog is the rig's tolerance of a
   // stalled controller; without brakes it is also how long the grab is held.
@@ -367,6 +534,11 @@ TEST(FaultCampaign, LeavingTheWorkspaceIsAFaultThatLandsTheGrab) {
   const Case c = run_case("estimate leaves the workspace", hw, {}, {}, &told);
   EXPECT_EQ(c.r.fault, FirmwareFault::kWorkspace);
   EXPECT_EQ(c.r.reaction, FaultReaction::kLand);
+  // Caught in the period whose estimate is first beyond the box and its margin.
+  const double x_max_m = told.model.workspace_max_m.x() + hw.safety.workspace_margin_m;
+  const double out_s = first_time_s(0, [&](const FirmwareLogRow& r) { return r.p_WG_est_m[0] > x_max_m; });
+  ASSERT_GT(out_s, 0.0) << "the estimate never left the box";
+  expect_detected(c, out_s, 0.0, c.dt_s());
   EXPECT_FALSE(c.r.floor_hit);
   EXPECT_NEAR(c.end_z_m, 0.0, 2e-3);
   EXPECT_LT(c.sag_m, kStopTravelBound_m);
@@ -380,6 +552,13 @@ TEST(FaultCampaign, OverSpeedIsAFaultThatLandsTheGrab) {
   const Case c = run_case("estimated speed over the limit", hw, {}, {}, &told);
   EXPECT_EQ(c.r.fault, FirmwareFault::kSpeedLimit);
   EXPECT_EQ(c.r.reaction, FaultReaction::kLand);
+  // Caught in the period whose estimated speed first exceeds the limit times its margin.
+  const double v_max_mps = told.model.max_speed_mps * hw.safety.speed_margin;
+  const double over_s = first_time_s(0, [&](const FirmwareLogRow& r) {
+    return std::hypot(r.v_WG_est_mps[0], r.v_WG_est_mps[1], r.v_WG_est_mps[2]) > v_max_mps;
+  });
+  ASSERT_GT(over_s, 0.0) << "the estimated speed never exceeded the limit";
+  expect_detected(c, over_s, 0.0, c.dt_s());
   EXPECT_FALSE(c.r.floor_hit);
   EXPECT_NEAR(c.end_z_m, 0.0, 2e-3);
   EXPECT_LT(c.sag_m, kStopTravelBound_m);
@@ -393,6 +572,13 @@ TEST(FaultCampaign, InfeasibleTensionsForTooLongAreAFaultThatLandsTheGrab) {
   const Case c = run_case("tensions infeasible too long", hw, {}, {}, &told);
   EXPECT_EQ(c.r.fault, FirmwareFault::kTensionInfeasible);
   EXPECT_EQ(c.r.reaction, FaultReaction::kLand);
+  // Caught once the infeasible periods that end in the detection have lasted
+  // longer than infeasible_max_s: that run of rows starts after the last feasible one.
+  ASSERT_LT(c.detect_row, g_rows.size());
+  std::size_t first_infeasible = c.detect_row;
+  while (first_infeasible > 0 && !g_rows[first_infeasible - 1].fw.tension_feasible) --first_infeasible;
+  expect_detected(c, g_rows[first_infeasible].fw.fw_t_s, timer_min_s(hw.safety.infeasible_max_s, c),
+                  hw.safety.infeasible_max_s + c.dt_s() + kTimeEps_s);
   EXPECT_FALSE(c.r.floor_hit);
   EXPECT_LT(c.sag_m, kStopTravelBound_m);
   expect_complete_log(c);
@@ -405,6 +591,15 @@ TEST(FaultCampaign, WrongDirectionWhilePretensioningSetsTheGrabBackDown) {
   const Case c = run_case("wrong direction sign (pretension)", hw, {}, {}, &told);
   EXPECT_EQ(c.r.fault, FirmwareFault::kDirectionCheck);
   EXPECT_EQ(c.r.reaction, FaultReaction::kSetDown);
+  // PRETENSION ramps for pretension_s, then steps one cable at a time for
+  // direction_step_s each and judges it in the period after: not before the
+  // named cable's step has run.
+  const double pretension_s = first_time_s(
+      0, [](const FirmwareLogRow& r) { return static_cast<FirmwareState>(r.state) == FirmwareState::kPretension; });
+  ASSERT_GT(pretension_s, 0.0) << "no PRETENSION row";
+  const double steps = c.r.fault_drive + 1.0;
+  const double min_s = c.settings.pretension_s + steps * c.settings.direction_step_s;
+  expect_detected(c, pretension_s, min_s, min_s + steps * 2.0 * c.dt_s() + kTimeEps_s);
   EXPECT_EQ(c.r.final_state, FirmwareState::kFault);
   EXPECT_FALSE(c.r.floor_hit);
   expect_complete_log(c);
@@ -435,8 +630,8 @@ TEST(FaultCampaign, RunningIntoAnUnknownWallSlacksACableWhichIsCaughtAndDisarmsO
   EXPECT_EQ(c.r.fault, FirmwareFault::kSlackCable) << firmware_fault_name(c.r.fault);
   EXPECT_EQ(c.r.fault_drive, 0);
   EXPECT_EQ(c.r.reaction, FaultReaction::kDisarmOnBrakes);
-  EXPECT_GE(c.fault_t_s, contact_s);
-  EXPECT_LT(c.fault_t_s - contact_s, 0.1);  // slack_s (50 ms) once the residual is over the home tolerance
+  // slack_s (50 ms) once the residual is over the home tolerance
+  expect_detected(c, contact_s, timer_min_s(hw.safety.slack_s, c), 0.1);
   EXPECT_LT(c.sag_m, kBrakedSwingBound_m);
   EXPECT_GT(c.r.min_z_m, 0.2);
   EXPECT_FALSE(c.r.floor_hit);
