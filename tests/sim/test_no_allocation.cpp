@@ -1,13 +1,15 @@
 // Proves the control path allocates nothing: malloc itself (not only
 // operator new) is counted over whole closed-loop runs of every law on both
 // plants, through the saturated transient of the paper scenario, and over
-// the cycle's fault branches (NaN encoders, inconsistent lengths, bad dt).
+// the cycle's fault branches (NaN encoders, inconsistent lengths, bad dt,
+// an infeasible force), each of which reports its fault.
 //
 // The counting allocator (tests/alloc_counter.hpp) replaces glibc's malloc
 // family in this executable; under ASan/UBSan, which own malloc, it counts
 // operator new instead, so the same tests run in both builds.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -74,7 +76,7 @@ INSTANTIATE_TEST_SUITE_P(All, EveryLawEveryPlant,
                                                               ControllerKind::kPd),
                                             ::testing::Values(PlantKind::kIdeal, PlantKind::kWinch)));
 
-TEST(NoAllocation, CycleFaultBranchesAllocateNothing) {
+TEST(NoAllocation, CycleFaultBranchesReportTheirFaultsAndAllocateNothing) {
   const RigModel model = paper_rig();
   ControllerGains gains;
   auto ctrl = make_controller(ControllerKind::kDoNftsmc, model, gains);
@@ -85,9 +87,15 @@ TEST(NoAllocation, CycleFaultBranchesAllocateNothing) {
   TrajectorySample ref;
   ref.p_WD_m = home;
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  long faults = 0;
+  // The fault each branch k % 5 must report (branch 0, a clean period in
+  // between, is not judged), and how often it did, counted inside the window
+  // (a fixed array: counting allocates nothing).
+  constexpr std::array<Fault, 5> kWant = {Fault::kNone, Fault::kNonFiniteInput, Fault::kFkInconsistent,
+                                          Fault::kBadTimeStep, Fault::kTensionInfeasible};
+  std::array<int, 5> reported{};
+  constexpr int kRounds = 400;
   begin(nullptr);
-  for (int k = 0; k < 2000; ++k) {
+  for (int k = 0; k < 5 * kRounds; ++k) {
     EncoderSample s = zero;
     double dt = 1e-3;
     TrajectorySample r = ref;
@@ -99,11 +107,12 @@ TEST(NoAllocation, CycleFaultBranchesAllocateNothing) {
       default: break;
     }
     cycle.read(s);
-    if (cycle.update(r, dt) != Fault::kNone) ++faults;
+    if (cycle.update(r, dt) == kWant[static_cast<std::size_t>(k % 5)]) ++reported[static_cast<std::size_t>(k % 5)];
   }
   end(nullptr);
-  EXPECT_GE(faults, 1600);
   EXPECT_EQ(g_allocation_count.load(), 0);
+  for (std::size_t b = 1; b < kWant.size(); ++b)
+    EXPECT_EQ(reported[b], kRounds) << "branch " << b << ": " << fault_name(kWant[b]);
 }
 
 }  // namespace
