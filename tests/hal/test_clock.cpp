@@ -1,7 +1,10 @@
 // Clocks: VirtualClock jumps forward and never back; MonotonicClock sleeps to
 // absolute deadlines (returns at or after them; past deadlines at once) and
-// never goes backwards. Only lower bounds on time are asserted, never upper.
+// never goes backwards. Only lower bounds on time are asserted, never upper:
+// that a past deadline does not wait is seen in the thread's voluntary
+// context switches, not in a duration.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <cstdint>
 #include <limits>
@@ -62,13 +65,36 @@ TEST(MonotonicClock, SleepUntilReturnsAtOrAfterTheDeadline) {
   }
 }
 
-TEST(MonotonicClock, SleepUntilAPastDeadlineReturnsWithoutWaitingForIt) {
+// The calling thread's voluntary context switches: it gave up the CPU
+// because it blocked (a sleep that waits), not because it was preempted
+// (those are involuntary, and a busy host adds only those).
+long voluntary_switches() {
+  rusage ru{};
+  EXPECT_EQ(getrusage(RUSAGE_THREAD, &ru), 0);
+  return ru.ru_nvcsw;
+}
+
+TEST(MonotonicClock, SleepUntilAPastDeadlineReturnsWithoutBlocking) {
   MonotonicClock clock;
-  const std::int64_t before = clock.now_ns();
-  clock.sleep_until(before - 10 * kMs);
-  clock.sleep_until(0);
-  clock.sleep_until(-1);  // before the epoch of CLOCK_MONOTONIC
-  EXPECT_GE(clock.now_ns(), before);
+  // The counter sees a sleep that waits (the check below can fail): a
+  // deadline 5 ms ahead blocks, unless the thread was preempted for those
+  // 5 ms before it slept; one of a few tries blocks.
+  bool blocked = false;
+  for (int attempt = 0; attempt < 10 && !blocked; ++attempt) {
+    const long before = voluntary_switches();
+    clock.sleep_until(clock.now_ns() + 5 * kMs);
+    blocked = voluntary_switches() > before;
+  }
+  ASSERT_TRUE(blocked) << "a future deadline never blocked: RUSAGE_THREAD does not count sleeps here";
+  const std::int64_t now = clock.now_ns();
+  const long before = voluntary_switches();
+  for (int i = 0; i < 1000; ++i) {
+    clock.sleep_until(now - 10 * kMs);
+    clock.sleep_until(0);
+    clock.sleep_until(-1);  // before the epoch of CLOCK_MONOTONIC
+    clock.sleep_until(std::numeric_limits<std::int64_t>::min());
+  }
+  EXPECT_EQ(voluntary_switches(), before) << "a past deadline blocked";
 }
 
 TEST(MonotonicClock, WorksThroughTheClockInterface) {
