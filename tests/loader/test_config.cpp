@@ -12,11 +12,13 @@
 
 #include "control/rig_model.hpp"
 #include "tests/eigen_testing.hpp"
+#include "tests/gains_testing.hpp"
 
 namespace cdpr {
 namespace {
 
 using cdpr::testing::CompareMatrices;
+using cdpr::testing::expect_gains_equal;
 
 std::filesystem::path source_dir() { return std::filesystem::path(CDPR_SOURCE_DIR); }
 
@@ -40,42 +42,6 @@ std::string error_of(F&& f) {
   }
   ADD_FAILURE() << "did not throw";
   return "";
-}
-
-void expect_gains_equal(const NftsmcGains& a, const NftsmcGains& b) {
-  EXPECT_EQ(a.alpha, b.alpha);
-  EXPECT_EQ(a.beta, b.beta);
-  EXPECT_EQ(a.gamma, b.gamma);
-  EXPECT_EQ(a.p, b.p);
-  EXPECT_EQ(a.q, b.q);
-  EXPECT_EQ(a.k_switch_mps2, b.k_switch_mps2);
-  EXPECT_EQ(a.boundary_layer, b.boundary_layer);
-  EXPECT_EQ(a.k_linear_per_s2, b.k_linear_per_s2);
-  EXPECT_EQ(a.rho_kg_per_s, b.rho_kg_per_s);
-}
-
-void expect_gains_equal(const ControllerGains& a, const ControllerGains& b) {
-  expect_gains_equal(a.do_nftsmc, b.do_nftsmc);
-  expect_gains_equal(a.nftsmc, b.nftsmc);
-  EXPECT_EQ(a.paper.alpha, b.paper.alpha);
-  EXPECT_EQ(a.paper.beta, b.paper.beta);
-  EXPECT_EQ(a.paper.gamma, b.paper.gamma);
-  EXPECT_EQ(a.paper.p, b.paper.p);
-  EXPECT_EQ(a.paper.q, b.paper.q);
-  EXPECT_EQ(a.paper.k_switch_mps2, b.paper.k_switch_mps2);
-  EXPECT_EQ(a.paper.boundary_layer, b.paper.boundary_layer);
-  EXPECT_EQ(a.paper.xi_floor_mps, b.paper.xi_floor_mps);
-  EXPECT_EQ(a.paper.rho_kg_per_s, b.paper.rho_kg_per_s);
-  EXPECT_EQ(a.ftsmc.a_per_s, b.ftsmc.a_per_s);
-  EXPECT_EQ(a.ftsmc.b, b.ftsmc.b);
-  EXPECT_EQ(a.ftsmc.p, b.ftsmc.p);
-  EXPECT_EQ(a.ftsmc.q, b.ftsmc.q);
-  EXPECT_EQ(a.ftsmc.k_switch_mps2, b.ftsmc.k_switch_mps2);
-  EXPECT_EQ(a.ftsmc.boundary_layer, b.ftsmc.boundary_layer);
-  EXPECT_EQ(a.ftsmc.k_linear_per_s, b.ftsmc.k_linear_per_s);
-  EXPECT_EQ(a.ftsmc.e_floor_m, b.ftsmc.e_floor_m);
-  EXPECT_EQ(a.pd.kp_per_s2, b.pd.kp_per_s2);
-  EXPECT_EQ(a.pd.kd_per_s, b.pd.kd_per_s);
 }
 
 void expect_winch_equal(const WinchParams& a, const WinchParams& b) {

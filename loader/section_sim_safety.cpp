@@ -1,0 +1,77 @@
+// sim: (-> SimParams) and safety: (-> SafetyConfig).
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "loader/sections.hpp"
+
+namespace cdpr::yaml {
+
+void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams& s) {
+  r.map(n, path,
+        {{"substep_s", r.num(s.substep_s, in_oc(0, 0.01))},
+         {"floor_z_m", r.num(s.floor_z_m, any())},
+         {"model_error",
+          [&](const YAML::Node& v, const std::string& p) {
+            r.map(v, p,
+                  {{"mass_fraction", r.num(s.model_error.mass_fraction, gt(-1))},
+                   {"drum_radius_fraction", r.num(s.model_error.drum_radius_fraction, gt(-1))}});
+          }},
+         {"sensors", [&](const YAML::Node& v, const std::string& p) {
+            SensorParams& q = s.sensors;
+            r.map(v, p,
+                  {{"quantise_encoders", r.bool_into(q.quantise_encoders)},
+                   {"encoder_pll_bandwidth_rad_s", r.num(q.encoder_pll_bandwidth_rad_s, ge(0))},
+                   {"measurement_delay_periods", r.integer_into(q.measurement_delay_periods, in_cc(0, 10))},
+                   {"command_delay_periods", r.integer_into(q.command_delay_periods, in_cc(0, 10))}});
+          }}});
+}
+
+// safety:
+
+void read_safety(Reader& r, const YAML::Node& n, const std::string& path, SafetyConfig& s) {
+  r.map(n, path,
+        {{"landing_m",
+          [&](const YAML::Node& v, const std::string& p) {
+            s.landing_m = r.vec3(v, p);
+            s.landing_set = true;
+          }},
+         {"landing_speed_mps", r.num(s.landing_speed_mps, in_oc(0, 10))},
+         {"unload_s", r.num(s.unload_s, in_oc(0, 60))},
+         {"fault_hold_s", r.num(s.fault_hold_s, ge(0))},
+         {"fault_stop_decel_mps2", r.num(s.fault_stop_decel_mps2, gt(0))},
+         {"stop_force_tolerance", r.num(s.stop_force_tolerance, in_cc(0, 1))},
+         {"open_loop_hold_s", r.num(s.open_loop_hold_s, ge(0))},
+         {"encoder_bridge_cycles", r.integer_into(s.encoder_bridge_cycles, in_cc(0, 10000))},
+         {"infeasible_max_s", r.num(s.infeasible_max_s, ge(0))},
+         {"workspace_margin_m", r.num(s.workspace_margin_m, ge(0))},
+         {"speed_margin", r.num(s.speed_margin, ge(1))},
+         {"slack_rate_mps", r.num(s.slack_rate_mps, gt(0))},
+         {"slack_s", r.num(s.slack_s, gt(0))},
+         {"send_failure_periods", r.integer_into(s.send_failure_periods, in_cc(1, 1000000))},
+         {"rx_overflow_max",
+          [&](const YAML::Node& v, const std::string& p) {
+            s.rx_overflow_max = static_cast<std::uint64_t>(r.integer(v, p, ge(0)));
+          }},
+         {"error_passive_max_s", r.num(s.error_passive_max_s, gt(0))},
+         {"overrun_periods", r.integer_into(s.overrun_periods, in_cc(1, 1000000))},
+         {"fk_residual_max_m", r.num(s.fk_residual_max_m, gt(0))},
+         {"fk_residual_s", r.num(s.fk_residual_s, gt(0))}});
+}
+
+void check_safety(const Reader& r, const RigConfig& c) {
+  const Vec3 land = landing_pose_m(c);
+  const RigModel& m = c.model;
+  for (int k = 0; k < 3; ++k) {
+    if (land[k] < m.workspace_min_m[k] || land[k] > m.workspace_max_m[k]) {
+      r.fail("safety.landing_m", "must lie inside the workspace (rig.workspace)", std::to_string(land[k]));
+    }
+  }
+}
+
+}  // namespace cdpr::yaml

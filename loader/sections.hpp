@@ -1,0 +1,23 @@
+// The sections of a rig file, each read on top of the YAML framework
+// (loader/yaml_reader.hpp). Internal to loader/; the schema is docs/config.md.
+// Single-value constraints are checked while reading (the path is exactly
+// where the value was written); constraints between values once their map
+// is read, so they see the final values (file or default).
+#pragma once
+
+#include <string>
+
+#include "loader/config.hpp"
+#include "loader/yaml_reader.hpp"
+
+namespace cdpr::yaml {
+
+void read_rig(Reader& r, const YAML::Node& n, const std::string& path, RigModel& m);
+void read_controllers(Reader& r, const YAML::Node& n, const std::string& path, ControllerGains& g);
+void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams& s);
+void read_can(Reader& r, const YAML::Node& n, const std::string& path, CanConfig& c);
+void read_safety(Reader& r, const YAML::Node& n, const std::string& path, SafetyConfig& s);
+// After every section: the landing pose inside the workspace.
+void check_safety(const Reader& r, const RigConfig& c);
+
+}  // namespace cdpr::yaml
