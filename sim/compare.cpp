@@ -8,6 +8,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "control/gain_table.hpp"
+#include "loader/gains_writer.hpp"
+
 namespace cdpr {
 namespace {
 
@@ -34,70 +37,23 @@ SimParams with_sensor_effects(SimParams s) {
   return s;
 }
 
-// One tunable gain: a pointer into ControllerGains, searched log-uniformly.
+// One tunable gain: a reference into ControllerGains, searched log-uniformly
+// in [lo, hi]. From the law's gain table, in table order.
 struct Knob {
-  const char* name;
   std::function<double&(ControllerGains&)> ref;
   double lo, hi;
 };
 
 std::vector<Knob> knobs_for(ControllerKind law) {
-  std::vector<Knob> k;
-  auto add = [&k](const char* n, std::function<double&(ControllerGains&)> f, double lo, double hi) {
-    k.push_back(Knob{n, std::move(f), lo, hi});
-  };
-  switch (law) {
-    case ControllerKind::kDoNftsmc:
-    case ControllerKind::kNftsmc: {
-      const bool obs = law == ControllerKind::kDoNftsmc;
-      auto g = [obs](ControllerGains& c) -> NftsmcGains& { return obs ? c.do_nftsmc : c.nftsmc; };
-      add(
-          "alpha", [g](ControllerGains& c) -> double& { return g(c).alpha; }, 0.1, 30.0);
-      add(
-          "beta", [g](ControllerGains& c) -> double& { return g(c).beta; }, 0.5, 1000.0);
-      add(
-          "k_switch_mps2", [g](ControllerGains& c) -> double& { return g(c).k_switch_mps2; }, 0.01, 20.0);
-      add(
-          "boundary_layer", [g](ControllerGains& c) -> double& { return g(c).boundary_layer; }, 1e-4, 0.1);
-      add(
-          "k_linear_per_s2", [g](ControllerGains& c) -> double& { return g(c).k_linear_per_s2; }, 0.1, 3000.0);
-      if (obs)
-        add(
-            "rho_kg_per_s", [g](ControllerGains& c) -> double& { return g(c).rho_kg_per_s; }, 0.5, 300.0);
-      break;
+  std::vector<Knob> knobs;
+  visit_gain_section(law, [&knobs](const auto& section) {
+    for (const auto& spec : section.gains) {
+      if (spec.tuning.scale != TuneScale::kLog || !section.uses(spec)) continue;
+      knobs.push_back(Knob{[&section, &spec](ControllerGains& c) -> double& { return c.*section.member.*spec.member; },
+                           spec.tuning.lo, spec.tuning.hi});
     }
-    case ControllerKind::kPaper:
-      add(
-          "alpha", [](ControllerGains& c) -> double& { return c.paper.alpha; }, 0.1, 30.0);
-      add(
-          "beta", [](ControllerGains& c) -> double& { return c.paper.beta; }, 0.5, 1000.0);
-      add(
-          "k_switch_mps2", [](ControllerGains& c) -> double& { return c.paper.k_switch_mps2; }, 0.01, 20.0);
-      add(
-          "boundary_layer", [](ControllerGains& c) -> double& { return c.paper.boundary_layer; }, 1e-4, 0.1);
-      add(
-          "rho_kg_per_s", [](ControllerGains& c) -> double& { return c.paper.rho_kg_per_s; }, 0.5, 300.0);
-      break;
-    case ControllerKind::kFtsmc:
-      add(
-          "a_per_s", [](ControllerGains& c) -> double& { return c.ftsmc.a_per_s; }, 0.3, 100.0);
-      add(
-          "b", [](ControllerGains& c) -> double& { return c.ftsmc.b; }, 0.1, 100.0);
-      add(
-          "k_switch_mps2", [](ControllerGains& c) -> double& { return c.ftsmc.k_switch_mps2; }, 0.01, 20.0);
-      add(
-          "boundary_layer", [](ControllerGains& c) -> double& { return c.ftsmc.boundary_layer; }, 1e-4, 1.0);
-      add(
-          "k_linear_per_s", [](ControllerGains& c) -> double& { return c.ftsmc.k_linear_per_s; }, 0.3, 300.0);
-      break;
-    case ControllerKind::kPd:
-      add(
-          "kp_per_s2", [](ControllerGains& c) -> double& { return c.pd.kp_per_s2; }, 1.0, 1e5);
-      add(
-          "kd_per_s", [](ControllerGains& c) -> double& { return c.pd.kd_per_s; }, 0.3, 1000.0);
-      break;
-  }
-  return k;
+  });
+  return knobs;
 }
 
 std::string fmt(double v, int prec = 3) {
@@ -154,30 +110,7 @@ double tuning_cost(const RigConfig& cfg, ControllerKind law, const ControllerGai
   return cost;
 }
 
-std::string gains_to_yaml(const ControllerGains& g) {
-  std::ostringstream os;
-  os.precision(6);
-  auto nft = [&os](const char* name, const NftsmcGains& n, bool rho) {
-    os << "  " << name << ":\n    alpha: " << n.alpha << "\n    beta: " << n.beta << "\n    gamma: " << n.gamma
-       << "\n    p: " << n.p << "\n    q: " << n.q << "\n    k_switch_mps2: " << n.k_switch_mps2
-       << "\n    boundary_layer: " << n.boundary_layer << "\n    k_linear_per_s2: " << n.k_linear_per_s2 << "\n";
-    if (rho) os << "    rho_kg_per_s: " << n.rho_kg_per_s << "\n";
-  };
-  os << "controllers:\n";
-  nft("do-nftsmc", g.do_nftsmc, true);
-  nft("nftsmc", g.nftsmc, false);
-  const PaperGains& p = g.paper;
-  os << "  paper:\n    alpha: " << p.alpha << "\n    beta: " << p.beta << "\n    gamma: " << p.gamma
-     << "\n    p: " << p.p << "\n    q: " << p.q << "\n    k_switch_mps2: " << p.k_switch_mps2
-     << "\n    boundary_layer: " << p.boundary_layer << "\n    xi_floor_mps: " << p.xi_floor_mps
-     << "\n    rho_kg_per_s: " << p.rho_kg_per_s << "\n";
-  const FtsmcGains& f = g.ftsmc;
-  os << "  ftsmc:\n    a_per_s: " << f.a_per_s << "\n    b: " << f.b << "\n    p: " << f.p << "\n    q: " << f.q
-     << "\n    k_switch_mps2: " << f.k_switch_mps2 << "\n    boundary_layer: " << f.boundary_layer
-     << "\n    k_linear_per_s: " << f.k_linear_per_s << "\n    e_floor_m: " << f.e_floor_m << "\n";
-  os << "  pd:\n    kp_per_s2: " << g.pd.kp_per_s2 << "\n    kd_per_s: " << g.pd.kd_per_s << "\n";
-  return os.str();
-}
+std::string gains_to_yaml(const ControllerGains& g) { return gains_yaml(g); }
 
 int tune_gains(const RigConfig& cfg, const std::string& controllers, int budget, unsigned seed,
                const std::string& out_path) {
