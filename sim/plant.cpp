@@ -12,6 +12,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "sim/rk4.hpp"
+
 namespace cdpr {
 namespace {
 
@@ -54,6 +56,41 @@ void validate_common(const RigModel& model, const ModelError& err, const char* w
   if (!(n >= 1.0)) return 1;
   if (n > 1e7) return 10'000'000;  // absurd period: bounded work
   return static_cast<int>(n);
+}
+
+// The disturbance at one RK4 stage time: its force and the true mass.
+struct StageLoad {
+  Vec3 force_N;
+  double mass_kg;
+  double inv_mass_per_kg;
+};
+
+[[nodiscard]] StageLoad load_at(const Disturbance& d, NoiseMemo& memo, double base_mass_kg, double t_s) noexcept {
+  StageLoad s;
+  s.force_N = d.force_N(t_s, memo);
+  s.mass_kg = base_mass_kg + d.added_mass_kg(t_s);
+  s.inv_mass_per_kg = 1.0 / s.mass_kg;
+  return s;
+}
+
+// One period [t_s, t_s + period_s] with the inputs held, in equal RK4
+// substeps no longer than max_step_s; the disturbance is evaluated once per
+// distinct stage time (a substep's end is the next one's start).
+// f(const State&, const StageLoad&) is the plant's derivative. Returns the
+// load at the end of the period.
+template <class State, class Derivative>
+StageLoad integrate_period(State& x, double t_s, double period_s, double max_step_s, const Disturbance& d,
+                           NoiseMemo& memo, double base_mass_kg, Derivative&& f) noexcept {
+  const int n = substep_count(period_s, max_step_s);
+  const double h = period_s / n;
+  StageLoad start = load_at(d, memo, base_mass_kg, t_s);
+  for (int j = 0; j < n; ++j) {
+    const StageLoad mid = load_at(d, memo, base_mass_kg, t_s + (j + 0.5) * h);
+    const StageLoad end = load_at(d, memo, base_mass_kg, t_s + (j + 1) * h);
+    rk4_step(x, h, start, mid, end, f);
+    start = end;
+  }
+  return start;
 }
 
 }  // namespace
@@ -167,29 +204,12 @@ void IdealPlant::advance(double t_s, double period_s, const Vec4& motor_torque_N
     const double t = tension_for_motor_torque_N(winch_[static_cast<std::size_t>(i)], motor_torque_Nm(i));
     tension_N_(i) = t > 0.0 ? t : 0.0;  // also maps NaN to 0
   }
-  const int n = substep_count(period_s, max_substep_s_);
-  const double h = period_s / n;
-  Vec3 f_a = d.force_N(t_s, noise_memo_);
-  double inv_m_a = 1.0 / (base_mass_kg_ + d.added_mass_kg(t_s));
-  double m_b = base_mass_kg_;
-  for (int j = 0; j < n; ++j) {
-    const double t_mid = t_s + (j + 0.5) * h;
-    const double t_end = t_s + (j + 1) * h;
-    const Vec3 f_m = d.force_N(t_mid, noise_memo_);
-    const double inv_m_m = 1.0 / (base_mass_kg_ + d.added_mass_kg(t_mid));
-    const Vec3 f_b = d.force_N(t_end, noise_memo_);
-    m_b = base_mass_kg_ + d.added_mass_kg(t_end);
-    const double inv_m_b = 1.0 / m_b;
-    const State k1 = derivative(x_, tension_N_, f_a, inv_m_a);
-    const State k2 = derivative(x_ + (0.5 * h) * k1, tension_N_, f_m, inv_m_m);
-    const State k3 = derivative(x_ + (0.5 * h) * k2, tension_N_, f_m, inv_m_m);
-    const State k4 = derivative(x_ + h * k3, tension_N_, f_b, inv_m_b);
-    x_ += (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
-    f_a = f_b;
-    inv_m_a = inv_m_b;
-  }
-  force_end_N_ = f_a;
-  mass_end_kg_ = m_b;
+  const StageLoad end = integrate_period(x_, t_s, period_s, max_substep_s_, d, noise_memo_, base_mass_kg_,
+                                         [this](const State& x, const StageLoad& load) {
+                                           return derivative(x, tension_N_, load.force_N, load.inv_mass_per_kg);
+                                         });
+  force_end_N_ = end.force_N;
+  mass_end_kg_ = end.mass_kg;
 }
 
 EncoderSample IdealPlant::encoders() const noexcept {
@@ -344,27 +364,11 @@ void WinchPlant::advance(double t_s, double period_s, const Vec4& motor_torque_N
     const double sat = tq > limit_Nm_(i) ? limit_Nm_(i) : (tq < -limit_Nm_(i) ? -limit_Nm_(i) : (tq == tq ? tq : 0.0));
     drive_Nm_(i) = drive_per_Nm_(i) * sat;
   }
-  const int n = substep_count(period_s, substep_s_);
-  const double h = period_s / n;
-  Vec3 f_a = d.force_N(t_s, noise_memo_);
-  double m_a = base_mass_kg_ + d.added_mass_kg(t_s);
-  for (int j = 0; j < n; ++j) {
-    const double t_mid = t_s + (j + 0.5) * h;
-    const double t_end = t_s + (j + 1) * h;
-    const Vec3 f_m = d.force_N(t_mid, noise_memo_);
-    const double m_m = base_mass_kg_ + d.added_mass_kg(t_mid);
-    const Vec3 f_b = d.force_N(t_end, noise_memo_);
-    const double m_b = base_mass_kg_ + d.added_mass_kg(t_end);
-    const State k1 = derivative(x_, drive_Nm_, f_a, m_a);
-    const State k2 = derivative(x_ + (0.5 * h) * k1, drive_Nm_, f_m, m_m);
-    const State k3 = derivative(x_ + (0.5 * h) * k2, drive_Nm_, f_m, m_m);
-    const State k4 = derivative(x_ + h * k3, drive_Nm_, f_b, m_b);
-    x_ += (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
-    f_a = f_b;
-    m_a = m_b;
-  }
-  force_end_N_ = f_a;
-  mass_end_kg_ = m_a;
+  const StageLoad end = integrate_period(
+      x_, t_s, period_s, substep_s_, d, noise_memo_, base_mass_kg_,
+      [this](const State& x, const StageLoad& load) { return derivative(x, drive_Nm_, load.force_N, load.mass_kg); });
+  force_end_N_ = end.force_N;
+  mass_end_kg_ = end.mass_kg;
 }
 
 EncoderSample WinchPlant::encoders() const noexcept {
