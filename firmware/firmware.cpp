@@ -214,7 +214,13 @@ void Firmware::enter(FirmwareState s, std::int64_t now_ns) noexcept {
       direction_cable_ = 0;
       direction_stepping_ = false;
       break;
-    case FirmwareState::kTracking: tracking_start_ns_ = now_ns; break;
+    case FirmwareState::kTracking:
+      // This period's log row already says TRACKING: trajectory time 0 and
+      // its reference (the pretension has none), not t_s = NaN.
+      tracking_start_ns_ = now_ns;
+      telemetry_.tracking_t_s = 0.0;
+      telemetry_.cycle.reference = trajectory_.sample(0.0);
+      break;
     case FirmwareState::kLanding: unloading_ = false; break;
     default: break;
   }

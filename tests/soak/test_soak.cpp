@@ -114,8 +114,7 @@ bool soak_sink(void*, const SimLogRow& r) {
   }
   if (!r.truth.held) s.lifted = true;
   if (s.lifted && before_slip) s.min_z_airborne_m = std::min(s.min_z_airborne_m, r.truth.p_WG_m[2]);
-  // (The period that enters TRACKING logs the state but no reference yet: t_s NaN.)
-  if (static_cast<FirmwareState>(r.fw.state) == FirmwareState::kTracking && before_slip && !std::isnan(r.fw.t_s)) {
+  if (static_cast<FirmwareState>(r.fw.state) == FirmwareState::kTracking && before_slip) {
     const double e = std::hypot(r.truth.p_WG_m[0] - r.fw.p_WD_m[0], r.truth.p_WG_m[1] - r.fw.p_WD_m[1],
                                 r.truth.p_WG_m[2] - r.fw.p_WD_m[2]);
     if (e > s.max_error_m) {
