@@ -160,7 +160,7 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
         acc.add(tm.tracking_t_s, p_mid - ref.p_WD_m, v_mid - ref.v_WD_mps, ref.v_WD_mps, tm.cycle.tension_cmd_N,
                 tm.cycle.tension_feasible,
                 tm.cycle.fault != Fault::kNone && tm.cycle.fault != Fault::kTensionInfeasible, tm.cycle.fk_residual_m,
-                0.0);
+                std::nullopt);  // the firmware's step is not timed here
       }
       if (opt.keep_log && res.log.size() < res.log.capacity()) {
         res.log.push_back(LogRow{tm.tracking_t_s, p_mid, ref.p_WD_m, v_mid, ref.v_WD_mps, tm.cycle.tension_cmd_N,
@@ -179,7 +179,7 @@ FirmwareSimResult run_firmware_sim(const RigConfig& config_in, const Scenario& s
 
   if (opt.on_loop_end) opt.on_loop_end(opt.hook_context);
   Metrics& m = res.metrics;
-  acc.finish(m, fs.tracking_duration_s);
+  acc.finish(m);
   m.scenario = sc.name;
   m.controller = std::string(controller_name(fs.controller));
   m.plant = plant_name(opt.plant);

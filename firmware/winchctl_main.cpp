@@ -227,7 +227,8 @@ nlohmann::json sim_json(const FirmwareSimResult& r, bool realtime) {
   j["fault_detail"] = r.fault_detail;
   j["reaction"] = std::string(fault_reaction_name(r.reaction));
   j["fault_reaction_s"] = r.fault_reaction_s;
-  j["boot_to_tracking_s"] = r.boot_to_tracking_s;
+  const bool tracked = r.boot_to_tracking_s > 0.0;  // else TRACKING was never reached: not measured
+  j["boot_to_tracking_s"] = tracked ? nlohmann::json(r.boot_to_tracking_s) : nlohmann::json(nullptr);
   j["frames_rx"] = r.counters.frames_rx;
   j["frames_unclaimed"] = r.counters.frames_unclaimed;
   j["frames_rejected"] = r.counters.frames_rejected;
@@ -243,7 +244,7 @@ nlohmann::json sim_json(const FirmwareSimResult& r, bool realtime) {
   for (const BusReport& b : r.buses) {
     buses.push_back({{"name", b.name},
                      {"bitrate_bps", b.bitrate_bps},
-                     {"load_measured", b.load_measured},
+                     {"load_measured", tracked ? nlohmann::json(b.load_measured) : nlohmann::json(nullptr)},
                      {"tx_frames", b.firmware_side.tx_frames},
                      {"tx_dropped", b.firmware_side.tx_dropped},
                      {"rx_frames", b.firmware_side.rx_frames},
@@ -408,11 +409,17 @@ int main(int argc, char** argv) {
       std::printf("  %s: %s\n", signal_name(g_first_signal.load()),
                   r.aborted ? "stop requested, then a second signal ended the run before the stop path did"
                             : "stopped by the normal stop path");
-    std::printf("  rms position error [mm] x %.4f y %.4f z %.4f   max [mm] x %.4f y %.4f z %.4f\n",
-                1e3 * m.rms_position_error_m.x(), 1e3 * m.rms_position_error_m.y(), 1e3 * m.rms_position_error_m.z(),
-                1e3 * m.max_position_error_m.x(), 1e3 * m.max_position_error_m.y(), 1e3 * m.max_position_error_m.z());
-    std::printf("  tensions %.3f .. %.3f N, infeasible cycles %ld (after settle %ld)\n", m.tension_min_N,
-                m.tension_max_N, m.tension_infeasible_cycles, m.tension_infeasible_cycles_after_settle);
+    if (const std::string w = steady_state_warning(m); !w.empty())  // its figures are null in the JSON
+      std::fprintf(stderr, "winchctl: warning: %s\n", w.c_str());
+    else
+      std::printf("  rms position error [mm] x %.4f y %.4f z %.4f   max [mm] x %.4f y %.4f z %.4f\n",
+                  1e3 * m.rms_position_error_m.x(), 1e3 * m.rms_position_error_m.y(), 1e3 * m.rms_position_error_m.z(),
+                  1e3 * m.max_position_error_m.x(), 1e3 * m.max_position_error_m.y(), 1e3 * m.max_position_error_m.z());
+    if (m.samples > 0)
+      std::printf(
+          "  tensions %.3f .. %.3f N, infeasible cycles %ld (after settle %s)\n", m.tension_min_N, m.tension_max_N,
+          m.tension_infeasible_cycles,
+          m.steady_state_samples > 0 ? std::to_string(m.tension_infeasible_cycles_after_settle).c_str() : "n/a");
     for (const BusReport& b : r.buses)
       std::printf("  bus %s: %.1f %% load while tracking, %llu frames sent, %llu dropped\n", b.name.c_str(),
                   100.0 * b.load_measured, static_cast<unsigned long long>(b.firmware_side.tx_frames),

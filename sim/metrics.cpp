@@ -25,7 +25,7 @@ Vec3 lumped_disturbance_N(const RigModel& model, const Vec3& p_before_m, const V
 MetricsAccumulator::MetricsAccumulator(double settle_s, double dt_s) : settle_s_(settle_s), dt_s_(dt_s) {}
 
 void MetricsAccumulator::add(double t, const Vec3& e, const Vec3& ve, const Vec3& vd, const Vec4& T, bool feasible,
-                             bool other_fault, double fk_residual_m, double step_ns) noexcept {
+                             bool other_fault, double fk_residual_m, std::optional<double> step_ns) noexcept {
   const double en = e.norm();
   if (!(en <= 1e-3)) last_above_1mm_s_ = t;
   if (t >= settle_s_) {
@@ -36,17 +36,19 @@ void MetricsAccumulator::add(double t, const Vec3& e, const Vec3& ve, const Vec3
     ++n_steady_;
   } else {
     transient_max_ = std::max(transient_max_, en);
+    ++n_transient_;
   }
   tmin_ = std::min(tmin_, T.minCoeff());
   tmax_ = std::max(tmax_, T.maxCoeff());
-  any_row_ = true;
+  ++n_;
+  last_t_ = t;
   if (!feasible) {
     ++infeasible_;
     if (t >= settle_s_) ++infeasible_after_settle_;
   }
   if (other_fault) ++fault_cycles_;
   fk_residual_max_ = std::max(fk_residual_max_, fk_residual_m);
-  step_ns_.record(step_ns);
+  if (step_ns) step_ns_.record(*step_ns);
 }
 
 void write_text_file(const std::filesystem::path& path, const std::string& text) {
@@ -57,30 +59,63 @@ void write_text_file(const std::filesystem::path& path, const std::string& text)
   if (!out) throw std::runtime_error(path.string() + ": cannot write");
 }
 
-void MetricsAccumulator::finish(Metrics& m, double duration_s) const {
-  if (n_steady_ > 0) m.rms_position_error_m = (sum_sq_ / static_cast<double>(n_steady_)).cwiseSqrt();
-  m.max_position_error_m = max_err_;
-  for (int i = 0; i < 3; ++i) m.max_velocity_error_pct(i) = max_vd_(i) > 0 ? 100.0 * max_verr_(i) / max_vd_(i) : 0.0;
-  m.time_to_1mm_s.reset();
-  if (!m.diverged && last_above_1mm_s_ < duration_s - dt_s_) m.time_to_1mm_s = last_above_1mm_s_ + dt_s_;
-  if (last_above_1mm_s_ < 0) m.time_to_1mm_s = 0.0;
-  m.transient_max_error_m = transient_max_;
-  m.tension_min_N = any_row_ ? tmin_ : 0.0;
-  m.tension_max_N = any_row_ ? tmax_ : 0.0;
-  m.tension_infeasible_cycles = infeasible_;
+void MetricsAccumulator::finish(Metrics& m) const {
+  m.samples = n_;
+  m.steady_state_samples = n_steady_;
+  m.last_sample_t_s = last_t_;
+  const bool steady = n_steady_ > 0;
+  m.rms_position_error_m =
+      steady ? Vec3((sum_sq_ / static_cast<double>(n_steady_)).cwiseSqrt()) : Vec3::Constant(kNotMeasured);
+  m.max_position_error_m = steady ? max_err_ : Vec3::Constant(kNotMeasured);
+  for (int i = 0; i < 3; ++i)
+    m.max_velocity_error_pct(i) = steady && max_vd_(i) > 0 ? 100.0 * max_verr_(i) / max_vd_(i) : kNotMeasured;
   m.tension_infeasible_cycles_after_settle = infeasible_after_settle_;
+  // Within 1 mm from time_to_1mm_s to the last period measured: not claimed
+  // for a run that ended (a fault, a divergence) while above it.
+  m.time_to_1mm_s.reset();
+  if (n_ > 0 && !m.diverged && last_above_1mm_s_ < last_t_)
+    m.time_to_1mm_s = last_above_1mm_s_ < 0 ? 0.0 : last_above_1mm_s_ + dt_s_;
+  m.transient_max_error_m = n_transient_ > 0 ? transient_max_ : kNotMeasured;
+  m.tension_min_N = n_ > 0 ? tmin_ : kNotMeasured;
+  m.tension_max_N = n_ > 0 ? tmax_ : kNotMeasured;
+  m.tension_infeasible_cycles = infeasible_;
   m.fault_cycles = fault_cycles_;
-  m.fk_residual_max_m = fk_residual_max_;
-  m.control_step_ns_median = step_ns_.quantile(0.5);
-  m.control_step_ns_p99 = step_ns_.quantile(0.99);
+  m.fk_residual_max_m = n_ > 0 ? fk_residual_max_ : kNotMeasured;
+  m.control_step_ns_median.reset();
+  m.control_step_ns_p99.reset();
+  if (step_ns_.count() > 0) {
+    m.control_step_ns_median = step_ns_.quantile(0.5);
+    m.control_step_ns_p99 = step_ns_.quantile(0.99);
+  }
   if (m.diverged) {
     m.rms_position_error_m = Vec3::Constant(1e9);
     m.max_position_error_m = Vec3::Constant(1e9);
   }
 }
 
+std::string steady_state_warning(const Metrics& m) {
+  if (m.steady_state_samples > 0) return {};
+  char msg[320];
+  if (m.samples == 0)
+    std::snprintf(msg, sizeof msg,
+                  "no period was measured (nothing tracked): no figure of the steady state (t >= %g s) or of the "
+                  "tracking was measured (null in the metrics JSON)",
+                  m.settle_s);
+  else
+    std::snprintf(msg, sizeof msg,
+                  "the steady-state window t >= %g s (settle_s) is empty: the last period measured is at t = %.3f s "
+                  "of duration_s %g s, so its RMS and max errors are not measured (null in the metrics JSON)%s",
+                  m.settle_s, m.last_sample_t_s, m.duration_s,
+                  m.duration_s <= m.settle_s ? "; give a duration longer than the settle time" : "");
+  return msg;
+}
+
 nlohmann::json metrics_to_json(const Metrics& m) {
-  auto v3 = [](const Vec3& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
+  // Not measured (NaN or none): null.
+  auto num = [](double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); };
+  auto opt = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
+  auto v3 = [&num](const Vec3& v) { return nlohmann::json::array({num(v.x()), num(v.y()), num(v.z())}); };
+  const bool steady = m.steady_state_samples > 0;
   nlohmann::json j;
   j["scenario"] = m.scenario;
   j["controller"] = m.controller;
@@ -88,22 +123,25 @@ nlohmann::json metrics_to_json(const Metrics& m) {
   j["rate_hz"] = m.rate_hz;
   j["duration_s"] = m.duration_s;
   j["settle_s"] = m.settle_s;
+  j["samples"] = m.samples;
+  j["steady_state_samples"] = m.steady_state_samples;
   j["rms_position_error_m"] = v3(m.rms_position_error_m);
   j["max_position_error_m"] = v3(m.max_position_error_m);
   j["max_velocity_error_pct"] = v3(m.max_velocity_error_pct);
-  j["time_to_1mm_s"] = m.time_to_1mm_s ? nlohmann::json(*m.time_to_1mm_s) : nlohmann::json(nullptr);
-  j["transient_max_error_m"] = m.transient_max_error_m;
-  j["tension_min_N"] = m.tension_min_N;
-  j["tension_max_N"] = m.tension_max_N;
+  j["time_to_1mm_s"] = opt(m.time_to_1mm_s);
+  j["transient_max_error_m"] = num(m.transient_max_error_m);
+  j["tension_min_N"] = num(m.tension_min_N);
+  j["tension_max_N"] = num(m.tension_max_N);
   j["tension_min_limit_N"] = m.tension_min_limit_N;
   j["tension_max_limit_N"] = m.tension_max_limit_N;
   j["tension_infeasible_cycles"] = m.tension_infeasible_cycles;
-  j["tension_infeasible_cycles_after_settle"] = m.tension_infeasible_cycles_after_settle;
+  j["tension_infeasible_cycles_after_settle"] =
+      steady ? nlohmann::json(m.tension_infeasible_cycles_after_settle) : nlohmann::json(nullptr);
   j["fault_cycles"] = m.fault_cycles;
-  j["fk_residual_max_m"] = m.fk_residual_max_m;
-  j["control_step_ns_median"] = m.control_step_ns_median;
-  j["control_step_ns_p99"] = m.control_step_ns_p99;
-  j["realtime_factor"] = m.realtime_factor;
+  j["fk_residual_max_m"] = num(m.fk_residual_max_m);
+  j["control_step_ns_median"] = opt(m.control_step_ns_median);
+  j["control_step_ns_p99"] = opt(m.control_step_ns_p99);
+  j["realtime_factor"] = opt(m.realtime_factor);
   j["diverged"] = m.diverged;
   return j;
 }

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -16,6 +17,8 @@
 
 namespace cdpr {
 
+inline constexpr double kNotMeasured = std::numeric_limits<double>::quiet_NaN();
+
 // One control period, as logged (CSV header in log_csv_header()).
 struct LogRow {
   double t_s;
@@ -26,24 +29,40 @@ struct LogRow {
   Vec3 p_WG_est_m;  // forward kinematics
 };
 
+// A figure is measured in this run or it is not there: a figure over a
+// window that holds no period is NaN (each component), one that this kind of
+// run does not measure is empty (std::optional), never a 0 that was not
+// measured; metrics_to_json writes both as null.
 struct Metrics {
   std::string scenario, controller, plant;
   double rate_hz = 0, duration_s = 0, settle_s = 0;
-  Vec3 rms_position_error_m = Vec3::Zero();
-  Vec3 max_position_error_m = Vec3::Zero();
-  Vec3 max_velocity_error_pct = Vec3::Zero();
-  std::optional<double> time_to_1mm_s;  // none: the error never stayed within 1 mm
-  double transient_max_error_m = 0;
-  double tension_min_N = 0, tension_max_N = 0;
+  long samples = 0;                       // periods measured (winchctl --sim: in TRACKING)
+  long steady_state_samples = 0;          // of them at t >= settle_s; 0: the steady-state figures are NaN
+  double last_sample_t_s = kNotMeasured;  // t of the last period measured
+  // Over t >= settle_s (the steady state):
+  Vec3 rms_position_error_m = Vec3::Constant(kNotMeasured);
+  Vec3 max_position_error_m = Vec3::Constant(kNotMeasured);
+  Vec3 max_velocity_error_pct = Vec3::Constant(kNotMeasured);  // NaN on an axis whose desired speed stayed 0
+  long tension_infeasible_cycles_after_settle = 0;             // null in JSON with the window empty
+  // none: the error was above 1 mm at the last period measured (or none was measured)
+  std::optional<double> time_to_1mm_s;
+  double transient_max_error_m = kNotMeasured;  // over t < settle_s
+  double tension_min_N = kNotMeasured, tension_max_N = kNotMeasured;
   double tension_min_limit_N = 0, tension_max_limit_N = 0;
   long tension_infeasible_cycles = 0;
-  long tension_infeasible_cycles_after_settle = 0;
   long fault_cycles = 0;  // cycles whose fault was other than tension_infeasible
-  double fk_residual_max_m = 0;
-  double control_step_ns_median = 0, control_step_ns_p99 = 0;
-  double realtime_factor = 0;
+  double fk_residual_max_m = kNotMeasured;
+  // Measured by winchsim run only (the law's step on the host's clock, and
+  // simulated per wall seconds); winchctl --sim does not time them.
+  std::optional<double> control_step_ns_median, control_step_ns_p99;
+  std::optional<double> realtime_factor;
   bool diverged = false;  // true state left a 100 m ball or went non-finite
 };
+
+// The steady-state window (t >= settle_s) held no period: why, in one line
+// naming the settle time and the last period measured, for stderr. Empty
+// when the window has periods.
+[[nodiscard]] std::string steady_state_warning(const Metrics& m);
 
 // The true lumped disturbance the observer should see, averaged over one
 // period of length dt_s: d = M0 (v_after - v_before) / dt + G0 - W(q_before) T_cmd
@@ -56,18 +75,19 @@ class MetricsAccumulator {
  public:
   MetricsAccumulator(double settle_s, double dt_s);
   // e = true position - reference, ve = true velocity - reference velocity.
+  // step_ns: the control step's time, none where the run does not time it.
   void add(double t_s, const Vec3& e, const Vec3& ve, const Vec3& v_ref, const Vec4& tension_cmd_N,
-           bool tension_feasible, bool other_fault, double fk_residual_m, double step_ns) noexcept;
+           bool tension_feasible, bool other_fault, double fk_residual_m, std::optional<double> step_ns) noexcept;
   // Fills every field computed from the periods (not the names, limits,
   // rate or realtime factor).
-  void finish(Metrics& m, double duration_s) const;
+  void finish(Metrics& m) const;
 
  private:
   double settle_s_, dt_s_;
   Vec3 sum_sq_ = Vec3::Zero(), max_err_ = Vec3::Zero(), max_verr_ = Vec3::Zero(), max_vd_ = Vec3::Zero();
-  long n_steady_ = 0;
+  long n_ = 0, n_steady_ = 0, n_transient_ = 0;
+  double last_t_ = kNotMeasured;
   double last_above_1mm_s_ = -1.0;
-  bool any_row_ = false;
   double transient_max_ = 0.0;
   double tmin_ = 1e300, tmax_ = -1e300;
   long infeasible_ = 0, infeasible_after_settle_ = 0, fault_cycles_ = 0;

@@ -129,10 +129,10 @@ RunResult run_closed_loop(const RigConfig& cfg, const Scenario& sc, const RunOpt
   m.rate_hz = opt.rate_hz;
   m.duration_s = duration_s;
   m.settle_s = settle_s;
-  acc.finish(m, duration_s);
+  acc.finish(m);
   m.tension_min_limit_N = model.tension_min_N;
   m.tension_max_limit_N = model.tension_max_N;
-  m.realtime_factor = wall_s > 0 ? duration_s / wall_s : 0.0;
+  if (wall_s > 0) m.realtime_factor = duration_s / wall_s;
   return result;
 }
 

@@ -5,12 +5,14 @@
 //   winchsim tune     automated gain search (same budget for every law)
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -29,6 +31,14 @@ namespace {
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop = true; }
 
+// A figure this run did not measure (NaN, none; null in the JSON): n/a.
+std::string fig(std::optional<double> v, const char* format) {
+  if (!v || std::isnan(*v)) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, *v);
+  return buf;
+}
+
 void print_summary(const Metrics& m) {
   std::printf("scenario %s  controller %s  plant %s  rate %.0f Hz  duration %.1f s  settle %.1f s\n",
               m.scenario.c_str(), m.controller.c_str(), m.plant.c_str(), m.rate_hz, m.duration_s, m.settle_s);
@@ -45,11 +55,14 @@ void print_summary(const Metrics& m) {
   std::printf("  transient max error   %.4f m\n", m.transient_max_error_m);
   std::printf("  tensions              %.3f .. %.3f N  (limits %.3g .. %.4g N)\n", m.tension_min_N, m.tension_max_N,
               m.tension_min_limit_N, m.tension_max_limit_N);
-  std::printf("  infeasible cycles     %ld (after settle: %ld)\n", m.tension_infeasible_cycles,
-              m.tension_infeasible_cycles_after_settle);
-  std::printf("  control step          median %.0f ns  p99 %.0f ns\n", m.control_step_ns_median, m.control_step_ns_p99);
-  std::printf("  realtime factor       %.0f\n", m.realtime_factor);
+  std::printf("  infeasible cycles     %ld (after settle: %s)\n", m.tension_infeasible_cycles,
+              m.steady_state_samples > 0 ? std::to_string(m.tension_infeasible_cycles_after_settle).c_str() : "n/a");
+  std::printf("  control step          median %s ns  p99 %s ns\n", fig(m.control_step_ns_median, "%.0f").c_str(),
+              fig(m.control_step_ns_p99, "%.0f").c_str());
+  std::printf("  realtime factor       %s\n", fig(m.realtime_factor, "%.0f").c_str());
   if (m.diverged) std::printf("  DIVERGED\n");
+  if (const std::string w = steady_state_warning(m); !w.empty())  // the steady-state figures print as nan
+    std::fprintf(stderr, "winchsim run: warning: %s\n", w.c_str());
 }
 
 }  // namespace

@@ -1,0 +1,105 @@
+// Run metrics: a figure is measured in the run or it is null in the JSON,
+// never a 0 that was not measured.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <optional>
+#include <string>
+
+#include "sim/metrics.hpp"
+
+namespace cdpr {
+namespace {
+
+constexpr double kDt = 1e-3;
+
+// Periods at t = 0, dt, .. until_s (exclusive) with a constant error e_m on x
+// and tensions of 10 N; step_ns: the control step's time, none: not timed.
+Metrics run_periods(double settle_s, double until_s, double e_m, std::optional<double> step_ns) {
+  MetricsAccumulator acc(settle_s, kDt);
+  const long n = std::lround(until_s / kDt);
+  for (long k = 0; k < n; ++k)
+    acc.add(static_cast<double>(k) * kDt, Vec3(e_m, 0, 0), Vec3::Zero(), Vec3(1, 1, 1), Vec4::Constant(10.0), true,
+            false, 1e-6, step_ns);
+  Metrics m;
+  m.settle_s = settle_s;
+  m.duration_s = until_s;
+  acc.finish(m);
+  return m;
+}
+
+TEST(Metrics, AnEmptySteadyStateWindowIsNullInTheJsonAndWarnedAboutNotZero) {
+  // winchctl --sim --duration 2 on the paper scenario (settle 5 s).
+  const Metrics m = run_periods(5.0, 2.0, 1e-4, 400.0);
+  EXPECT_EQ(m.samples, 2000);
+  EXPECT_EQ(m.steady_state_samples, 0);
+  const nlohmann::json j = metrics_to_json(m);
+  EXPECT_EQ(j["steady_state_samples"], 0);
+  for (const char* key : {"rms_position_error_m", "max_position_error_m", "max_velocity_error_pct"})
+    for (int a = 0; a < 3; ++a) EXPECT_TRUE(j[key][a].is_null()) << key << " axis " << a << ": " << j[key][a];
+  EXPECT_TRUE(j["tension_infeasible_cycles_after_settle"].is_null());
+  // Figures over the whole run are measured.
+  EXPECT_EQ(j["tension_min_N"], 10.0);
+  EXPECT_NEAR(j["transient_max_error_m"].get<double>(), 1e-4, 1e-12);
+  const std::string w = steady_state_warning(m);
+  EXPECT_NE(w.find("t >= 5 s"), std::string::npos) << w;
+  EXPECT_NE(w.find("t = 1.999 s"), std::string::npos) << w;
+  EXPECT_NE(w.find("duration_s 2 s"), std::string::npos) << w;
+  EXPECT_NE(w.find("longer than the settle time"), std::string::npos) << w;
+}
+
+TEST(Metrics, ASteadyStateWindowWithPeriodsIsMeasuredAndNotWarnedAbout) {
+  const Metrics m = run_periods(1.0, 2.0, 2e-4, 400.0);
+  EXPECT_EQ(m.steady_state_samples, 1000);
+  const nlohmann::json j = metrics_to_json(m);
+  EXPECT_NEAR(j["rms_position_error_m"][0].get<double>(), 2e-4, 1e-12);
+  EXPECT_EQ(j["rms_position_error_m"][1], 0.0);  // a measured zero stays one
+  EXPECT_EQ(j["tension_infeasible_cycles_after_settle"], 0);
+  EXPECT_EQ(steady_state_warning(m), "");
+}
+
+TEST(Metrics, AControlStepThatWasNotTimedIsNullNotZero) {
+  // winchctl --sim does not time the law's step, nor the realtime factor.
+  const nlohmann::json untimed = metrics_to_json(run_periods(1.0, 2.0, 1e-4, std::nullopt));
+  EXPECT_TRUE(untimed["control_step_ns_median"].is_null());
+  EXPECT_TRUE(untimed["control_step_ns_p99"].is_null());
+  EXPECT_TRUE(untimed["realtime_factor"].is_null());
+  const nlohmann::json timed = metrics_to_json(run_periods(1.0, 2.0, 1e-4, 400.0));
+  EXPECT_NEAR(timed["control_step_ns_median"].get<double>(), 400.0, 0.01 * 400.0);  // the histogram's 0.8 %
+}
+
+TEST(Metrics, ARunThatMeasuredNoPeriodHasNoFigures) {
+  const Metrics m = run_periods(5.0, 0.0, 0.0, std::nullopt);
+  const nlohmann::json j = metrics_to_json(m);
+  EXPECT_EQ(j["samples"], 0);
+  EXPECT_TRUE(j["time_to_1mm_s"].is_null());  // it did not reach 1 mm at t = 0
+  for (const char* key : {"transient_max_error_m", "tension_min_N", "tension_max_N", "fk_residual_max_m"})
+    EXPECT_TRUE(j[key].is_null()) << key << ": " << j[key];
+  EXPECT_NE(steady_state_warning(m).find("no period was measured"), std::string::npos);
+}
+
+TEST(Metrics, ARunThatEndedAboveOneMillimetreNeverReachedIt) {
+  // FTSMC under the firmware: tension_infeasible at 0.25 s, the error still
+  // above 1 m; the run did not settle within 1 mm by its planned end.
+  EXPECT_FALSE(run_periods(5.0, 0.25, 1.0, std::nullopt).time_to_1mm_s.has_value());
+  // Within 1 mm from the start to the last period: 0 s.
+  const std::optional<double> t = run_periods(5.0, 0.25, 1e-4, std::nullopt).time_to_1mm_s;
+  ASSERT_TRUE(t.has_value());
+  EXPECT_EQ(*t, 0.0);
+}
+
+TEST(Metrics, AnAxisWhoseDesiredSpeedStayedZeroHasNoVelocityErrorPercentage) {
+  MetricsAccumulator acc(0.0, kDt);
+  for (int k = 0; k < 10; ++k)
+    acc.add(k * kDt, Vec3::Zero(), Vec3(1e-3, 1e-3, 0), Vec3(0.5, 0, 0), Vec4::Constant(1.0), true, false, 0.0,
+            std::nullopt);
+  Metrics m;
+  acc.finish(m);
+  const nlohmann::json j = metrics_to_json(m);
+  EXPECT_NEAR(j["max_velocity_error_pct"][0].get<double>(), 0.2, 1e-12);
+  EXPECT_TRUE(j["max_velocity_error_pct"][1].is_null());
+  EXPECT_TRUE(j["max_velocity_error_pct"][2].is_null());
+}
+
+}  // namespace
+}  // namespace cdpr
