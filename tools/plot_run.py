@@ -7,7 +7,10 @@ columns are ignored) and writes paper-style figures as PNG files:
   fig2_tracking.png        x/xd, y/yd, z/zd vs time            (paper Fig. 2)
   fig3_velocity_error.png  v - vd per axis, max |v-vd| in %     (paper Fig. 3)
   fig4_position_error.png  q - qd per axis in mm, optional
-                           comparison log, zoomed steady state  (paper Fig. 4)
+                           comparison log, zoomed steady state  (paper Fig. 4);
+                           a run whose tracking ended early (a fault, cut
+                           short, or before the other) is marked where and
+                           why, from the log's state and fault columns
   path3d.png               3-D path: desired, actual, FK estimate
   tensions.png             T1..T4 with tension limits
   disturbance.png          true disturbance d vs observer estimate dh
@@ -98,13 +101,65 @@ class LogError(Exception):
 # Loading
 # --------------------------------------------------------------------------
 
+class RunEnd:
+    """Where and why the plotted (TRACKING) part of a run ended.
+
+    t_s: trajectory time of the period that left TRACKING (the row after
+    the last plotted one), else of the last plotted row. From a firmware log
+    (state and fault columns): next_state and fault of that row (where the
+    firmware went, fault "none" when none), final_state of the log's last
+    row; next_state is None when the log ends while TRACKING
+    (the run was cut short). A log without states knows only t_s.
+    """
+
+    def __init__(self, t_s, next_state=None, fault=None, final_state=None,
+                 has_states=False):
+        self.t_s = t_s
+        self.next_state = next_state
+        self.fault = fault
+        self.final_state = final_state
+        self.has_states = has_states
+
+    @property
+    def faulted(self):
+        return self.fault not in (None, "", "none")
+
+    def short(self):
+        """For a legend: 'ended at 0.250 s (tension_infeasible)'."""
+        why = ""
+        if self.faulted:
+            why = f" ({self.fault})"
+        elif self.has_states and self.next_state is None:
+            why = " (log ends while TRACKING)"
+        elif self.next_state:
+            why = f" (\u2192 {self.next_state})"
+        return f"ended at {self.t_s:.3f} s{why}"
+
+    def long(self):
+        """For an annotation and stderr: what happened, in the log's words."""
+        text = f"tracking ended at t = {self.t_s:.3f} s"
+        if not self.has_states:
+            return text + " (the log ends there)"
+        if self.next_state is None:
+            return text + ": the log ends while TRACKING (run cut short)"
+        if self.faulted:
+            text += f": fault {self.fault} \u2192 {self.next_state}"
+        else:
+            text += f" \u2192 {self.next_state} (a stop, no fault)"
+        if self.final_state and self.final_state != self.next_state:
+            text += f"; run ended in {self.final_state}"
+        return text
+
+
 class Log:
     """Columns of a CSV log as float64 numpy arrays, accessed by name."""
 
-    def __init__(self, path, cols, label):
+    def __init__(self, path, cols, label, end=None):
         self.path = path
         self.cols = cols
         self.label = label
+        self.end = end if end is not None else RunEnd(
+            float(np.nanmax(cols["t_s"])))
 
     def __getitem__(self, name):
         return self.cols[name]
@@ -173,18 +228,54 @@ def load_log(path, required, label):
     # Firmware logs have a row for every period and a state column; t_s
     # (trajectory time) is nan before TRACKING. Plot the TRACKING rows.
     keep = np.isfinite(t)
+    end = None
     if "state" in index:
-        with open(path, newline="", encoding="utf-8-sig") as f:
-            reader = csv.reader(f)
-            next(reader, None)
-            states = [row[index["state"]].strip() if len(row) > index["state"] else ""
-                      for row in reader if row and any(c.strip() for c in row)]
+        states = _text_column(path, index["state"])
+        faults = (_text_column(path, index["fault"]) if "fault" in index
+                  else [""] * len(states))
         if len(states) == len(keep):
             keep &= np.array([s == "TRACKING" for s in states])
+            if keep.any():
+                end = run_end(t, keep, states, faults)
     if not keep.any():
         raise LogError(f"{path}: no TRACKING rows with a numeric t_s")
     cols = {name: c[keep] for name, c in cols.items()}
-    return Log(path, cols, label)
+    return Log(path, cols, label, end)
+
+
+def _text_column(path, i):
+    """One column of every data row, as stripped text ("" where missing)."""
+    with open(path, newline="", encoding="utf-8-sig") as f:
+        reader = csv.reader(f)
+        next(reader, None)
+        return [row[i].strip() if len(row) > i else ""
+                for row in reader if row and any(c.strip() for c in row)]
+
+
+def run_end(t, keep, states, faults):
+    """The RunEnd of a firmware log: its last kept (TRACKING) row, the row
+    after it and the last row."""
+    last = int(np.flatnonzero(keep)[-1])
+    nxt = last + 1 if last + 1 < len(states) else None
+    t_end = t[nxt] if nxt is not None and np.isfinite(t[nxt]) else t[last]
+    return RunEnd(float(t_end),
+                  next_state=states[nxt] if nxt is not None else None,
+                  fault=faults[nxt] if nxt is not None else faults[last],
+                  final_state=states[-1], has_states=True)
+
+
+def ended_early(logs):
+    """The logs whose tracking ended early: by a fault, cut short while
+    TRACKING, or more than two periods before the longest of them."""
+    latest = max(lg.end.t_s for lg in logs)
+    out = []
+    for lg in logs:
+        t = lg["t_s"]
+        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        cut = lg.end.has_states and lg.end.next_state is None
+        if lg.end.faulted or cut or lg.end.t_s < latest - 2.0 * dt:
+            out.append(lg)
+    return out
 
 
 def is_estimate_only(path):
@@ -269,9 +360,10 @@ def _suptitle(fig, what, title):
                  fontsize=11, fontweight="bold")
 
 
-def _save(fig, outdir, name, written):
+def _save(fig, outdir, name, written, bottom=0.0):
+    """bottom: figure fraction kept free below the axes (a caption)."""
     path = os.path.join(outdir, name)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, bottom, 1, 1))
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     written.append(path)
@@ -398,6 +490,10 @@ def fig_position_error(log, cmp_log, settle, title, outdir, written):
     ncols = 2 if zoom else 1
     fig, axs = plt.subplots(3, ncols, figsize=(12 if zoom else 8, 7),
                             sharex="col", squeeze=False)
+    # A run whose tracking ended early (a fault, cut short, or before the
+    # other) is marked where it ended, with why: its line just stopping
+    # would read as a run that was not recorded or a plotting fault.
+    early = ended_early(logs)
     for k in range(3):
         a = AXES[k]
         for lg, e, c in zip(logs, errs, colors):
@@ -407,13 +503,25 @@ def fig_position_error(log, cmp_log, settle, title, outdir, written):
             if late.any():
                 stat = (f"  (RMS$_{{t \\geq {settle:g}\\,s}}$ = "
                         f"{_fmt(_rms(e[k][late]), 'mm')})")
+            name = lg.label
+            if lg in early:
+                name += f" \u2014 {lg.end.short()}"
             axs[k, 0].plot(*decimate(t, e[k]), color=c, lw=1.1,
-                           label=lg.label + ("" if zoom else stat))
+                           label=name + ("" if zoom else stat))
+            if lg in early:
+                axs[k, 0].axvline(lg.end.t_s, color=c, ls=":", lw=1.2)
+                axs[k, 0].plot([t[-1]], [e[k][-1]], marker="X", ms=7,
+                               color=c, mec="white", mew=0.8, ls="none")
             if zoom:
                 tl, el = t[late], e[k][late]
                 if tl.size:
                     axs[k, 1].plot(*decimate(tl, el), color=c, lw=1.1,
-                                   label=lg.label + stat)
+                                   label=name + stat)
+                else:
+                    # Nothing to zoom on: the legend says why it is missing.
+                    axs[k, 1].plot([], [], color=c, lw=1.1,
+                                   label=f"{name}: no data at "
+                                   f"$t \\geq {settle:g}$ s")
         for j, ax in enumerate(axs[k]):
             ax.axhline(0.0, color="0.4", lw=0.7)
             ax.set_ylabel(f"$e_{a} = {a} - {a}_d$ [mm]" if j == 0
@@ -434,11 +542,19 @@ def fig_position_error(log, cmp_log, settle, title, outdir, written):
         for ax in axs[:, 0]:
             ax.axvspan(settle, hi, color="0.85", alpha=0.35, lw=0,
                        zorder=0)
+    # Below the axes, as a caption: where and why each early end happened.
+    for i, lg in enumerate(early):
+        fig.text(0.01, 0.008 + 0.03 * (len(early) - 1 - i),
+                 f"\u2715 {lg.label}: {lg.end.long()}", ha="left",
+                 va="bottom", fontsize=9, color=colors[logs.index(lg)])
+        print(f"plot_run.py: note: Fig. 4: {lg.path}: {lg.label}: "
+              f"{lg.end.long()}", file=sys.stderr)
     what = "Position tracking error"
     if cmp_log is not None:
         what += f": {log.label} vs {cmp_log.label}"
     _suptitle(fig, what, title)
-    _save(fig, outdir, "fig4_position_error.png", written)
+    _save(fig, outdir, "fig4_position_error.png", written,
+          bottom=0.03 * len(early) + (0.01 if early else 0.0))
 
 
 def fig_path3d(log, title, outdir, written):

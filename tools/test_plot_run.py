@@ -200,6 +200,101 @@ class PlotRunTest(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assert_pngs(out, r.stdout)
 
+    def write_fw_log(self, name, rows, states, faults):
+        path = os.path.join(self.tmp, name)
+        write_csv(path, [r + [s, f] for r, s, f in zip(rows, states, faults)],
+                  columns=list(COLUMNS) + ["state", "fault"])
+        return path
+
+    def complete_log(self, name, rows):
+        """A run that tracked to its end and stopped: HOLDING after."""
+        states = ["TRACKING"] * (len(rows) - 20) + ["HOLDING"] * 20
+        return self.write_fw_log(name, rows, states, ["none"] * len(rows))
+
+    def faulted_ftsmc_log(self, rows):
+        """The FTSMC run of winchctl --plots on the paper scenario: tension
+        infeasible longer than 0.25 s, a fault landing, FAULT."""
+        states, faults = [], []
+        for r in rows:
+            t = r[0]
+            states.append("TRACKING" if t < 0.245 else
+                          "FAULT_HOLD" if t < 9.0 else "FAULT")
+            faults.append("none" if t < 0.245 else "tension_infeasible")
+        return self.write_fw_log("ftsmc_log.csv", rows, states, faults)
+
+    def fig4_texts(self, main, other, settle=5.0):
+        """Legend entries and captions of Fig. 4, drawn in this process."""
+        sys.path.insert(0, HERE)
+        try:
+            import plot_run
+        finally:
+            sys.path.pop(0)
+        captured = []
+        save = plot_run._save
+        plot_run._save = lambda fig, *a, **k: (
+            captured.append([t.get_text() for t in fig.texts] +
+                            [t.get_text() for ax in fig.axes
+                             if ax.get_legend()
+                             for t in ax.get_legend().get_texts()]),
+            save(fig, *a, **k))
+        try:
+            logs = [plot_run.load_log(p, plot_run.REQUIRED_COMPARE, label)
+                    for p, label in ((main, "do-nftsmc"), (other, "ftsmc"))]
+            plot_run.fig_position_error(logs[0], logs[1], settle, "paper",
+                                        self.tmp, [])
+        finally:
+            plot_run._save = save
+        return captured[0]
+
+    def test_a_compared_run_that_ended_on_a_fault_is_marked_where_and_why(self):
+        main = self.complete_log("log.csv", synth_rows(duration=10.0,
+                                                       dt=0.005))
+        other = self.faulted_ftsmc_log(synth_rows(duration=10.0, dt=0.005,
+                                                  err_scale=3.0))
+        texts = self.fig4_texts(main, other)
+        self.assertTrue(any("ftsmc \u2014 ended at 0.245 s "
+                            "(tension_infeasible)" in t for t in texts), texts)
+        caption = [t for t in texts if t.startswith("\u2715 ftsmc")]
+        self.assertEqual(len(caption), 1, texts)
+        self.assertIn("tracking ended at t = 0.245 s: fault tension_infeasible"
+                      " \u2192 FAULT_HOLD; run ended in FAULT", caption[0])
+        # The steady-state zoom says why ftsmc has no line there.
+        self.assertTrue(any("no data at" in t for t in texts), texts)
+        self.assertFalse(any("do-nftsmc \u2014" in t for t in texts), texts)
+        # And the script run as winchctl runs it says so on stderr.
+        out = os.path.join(self.tmp, "out")
+        r = run(main, "--out", out, "--compare", other,
+                "--compare-label", "ftsmc")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assert_pngs(out, r.stdout)
+        self.assertIn("ftsmc: tracking ended at t = 0.245 s: fault "
+                      "tension_infeasible", r.stderr)
+
+    def test_runs_that_both_complete_are_not_marked(self):
+        main = self.complete_log("a.csv", synth_rows(duration=6.0, dt=0.005))
+        other = self.complete_log("b.csv", synth_rows(duration=6.0, dt=0.005,
+                                                      err_scale=3.0))
+        texts = self.fig4_texts(main, other)
+        self.assertFalse(any("ended" in t for t in texts), texts)
+
+    def test_a_run_stopped_before_the_other_or_cut_short_is_marked(self):
+        rows = synth_rows(duration=6.0, dt=0.005)
+        main = self.complete_log("a.csv", rows)
+        # A stop request at 3 s: HOLDING, no fault, 3 s before the other.
+        stopped = self.write_fw_log(
+            "b.csv", rows, ["TRACKING" if r[0] < 3.0 else "HOLDING"
+                            for r in rows], ["none"] * len(rows))
+        texts = self.fig4_texts(main, stopped)
+        self.assertTrue(any("ftsmc \u2014 ended at 3.000 s (\u2192 HOLDING)"
+                            in t for t in texts), texts)
+        # A log whose last row is TRACKING: the run was cut short there.
+        cut = self.write_fw_log("c.csv", rows[:200], ["TRACKING"] * 200,
+                                ["none"] * 200)
+        texts = self.fig4_texts(main, cut)
+        self.assertTrue(any("log ends while TRACKING" in t for t in texts),
+                        texts)
+        self.assertFalse(any("do-nftsmc \u2014" in t for t in texts), texts)
+
     def test_large_log_decimated(self):
         # 60k rows > 50k decimation threshold
         log = os.path.join(self.tmp, "big.csv")
