@@ -12,7 +12,7 @@
 
 #include <unistd.h>  // getpid
 
-#include "firmware/sim_run.hpp"
+#include "app/sim_run.hpp"
 #include "rig_configs.hpp"
 
 namespace cdpr {
