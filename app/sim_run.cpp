@@ -254,7 +254,8 @@ void FirmwareSimRun::finish() {
 
 }  // namespace
 
-FirmwareSimResult run_firmware_sim(const RigConfig& config, const Scenario& scenario, const FirmwareSimOptions& options) {
+FirmwareSimResult run_firmware_sim(const RigConfig& config, const Scenario& scenario,
+                                   const FirmwareSimOptions& options) {
   FirmwareSimRun run(config, scenario, options);
   return run.run();
 }

@@ -1,0 +1,49 @@
+#include "app/outputs.hpp"
+
+#include <cstdio>
+#include <sstream>
+
+namespace cdpr::winchctl {
+
+void warn_incomplete(const char* what, const std::string& path, const TelemetryLogStats& s) {
+  if (s.rows_dropped > 0)
+    std::fprintf(stderr, "winchctl: warning: %s %s: %llu dropped (the writer fell behind; gaps in the file)\n", what,
+                 path.c_str(), static_cast<unsigned long long>(s.rows_dropped));
+  if (s.write_failed) std::fprintf(stderr, "winchctl: warning: %s %s: a write failed\n", what, path.c_str());
+}
+
+std::vector<std::string> split_commas(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(item);
+  return out;
+}
+
+nlohmann::json stats_json(const LatencyStats& s) {
+  return {{"p50", s.p50}, {"p99", s.p99}, {"max", s.max}, {"samples", s.samples}};
+}
+
+nlohmann::json log_json(const std::string& path, const TelemetryLogStats& s) {
+  return {{"path", path},
+          {"rows_written", s.rows_written},
+          {"rows_dropped", s.rows_dropped},
+          {"write_failed", s.write_failed},
+          {"ring_rows", s.ring_rows},
+          {"ring_max_fill_rows", s.ring_max_fill}};
+}
+
+nlohmann::json candump_json(const std::string& path, const TelemetryLogStats& s) {
+  return {{"path", path},
+          {"frames_written", s.rows_written},
+          {"frames_dropped", s.rows_dropped},
+          {"write_failed", s.write_failed},
+          {"ring_frames", s.ring_rows},
+          {"ring_max_fill_frames", s.ring_max_fill}};
+}
+
+void make_parent_dirs(const std::string& path) {
+  if (!path.empty() && std::filesystem::path(path).has_parent_path())
+    std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+}
+}  // namespace cdpr::winchctl

@@ -1,0 +1,51 @@
+// What winchctl's modes share: where the outputs go, the telemetry ring's
+// size and sinks, and the JSON of its timings and logs.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "firmware/loop_timing.hpp"
+#include "firmware/telemetry_log.hpp"
+
+namespace cdpr::winchctl {
+
+struct Outputs {
+  std::string metrics_path, log_path, plots_dir;
+  // The log to write: --log, else <plots>/log.csv when plotting.
+  [[nodiscard]] std::string main_log() const {
+    if (!log_path.empty() || plots_dir.empty()) return log_path;
+    return (std::filesystem::path(plots_dir) / "log.csv").string();
+  }
+};
+
+void make_parent_dirs(const std::string& path);
+
+[[nodiscard]] std::vector<std::string> split_commas(const std::string& s);
+
+// Rows the telemetry ring holds: 32 s at 1 kHz before a stalled writer
+// drops any (allocated and locked at start-up).
+inline constexpr std::size_t kLogRingRows = std::size_t{1} << 15;
+
+template <typename Row>
+bool push_row(void* log, const Row& row) {
+  return static_cast<TelemetryLog<Row>*>(log)->push(row);
+}
+// On a virtual clock the loop may wait for the writer: nothing is real time.
+template <typename Row>
+bool push_row_waiting(void* log, const Row& row) {
+  return static_cast<TelemetryLog<Row>*>(log)->push_wait(row);
+}
+
+// Written rows are not the whole story: say so on stderr as well.
+void warn_incomplete(const char* what, const std::string& path, const TelemetryLogStats& s);
+
+[[nodiscard]] nlohmann::json stats_json(const LatencyStats& s);
+[[nodiscard]] nlohmann::json log_json(const std::string& path, const TelemetryLogStats& s);
+[[nodiscard]] nlohmann::json candump_json(const std::string& path, const TelemetryLogStats& s);
+
+}  // namespace cdpr::winchctl
