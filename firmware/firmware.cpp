@@ -27,57 +27,7 @@ std::string_view firmware_state_name(FirmwareState s) noexcept {
   return "UNKNOWN";
 }
 
-std::string_view firmware_fault_name(FirmwareFault f) noexcept {
-  switch (f) {
-    case FirmwareFault::kNone: return "none";
-    case FirmwareFault::kBootTimeout: return "boot_timeout";
-    case FirmwareFault::kArmingTimeout: return "arming_timeout";
-    case FirmwareFault::kDriveLost: return "drive_lost";
-    case FirmwareFault::kDriveError: return "drive_error";
-    case FirmwareFault::kDriveLeftClosedLoop: return "drive_left_closed_loop";
-    case FirmwareFault::kEncoderStale: return "encoder_stale";
-    case FirmwareFault::kHomeInconsistent: return "home_inconsistent";
-    case FirmwareFault::kDirectionCheck: return "direction_check";
-    case FirmwareFault::kOverruns: return "overruns";
-    case FirmwareFault::kBusOff: return "bus_off";
-    case FirmwareFault::kControl: return "control";
-    case FirmwareFault::kTensionInfeasible: return "tension_infeasible";
-    case FirmwareFault::kWorkspace: return "workspace";
-    case FirmwareFault::kSpeedLimit: return "speed_limit";
-    case FirmwareFault::kSlackCable: return "slack_cable";
-    case FirmwareFault::kBusErrors: return "bus_errors";
-    case FirmwareFault::kFkResidual: return "fk_residual";
-  }
-  return "unknown";
-}
-
-std::string_view fault_reaction_name(FaultReaction r) noexcept {
-  switch (r) {
-    case FaultReaction::kNone: return "none";
-    case FaultReaction::kDisarm: return "disarm";
-    case FaultReaction::kSetDown: return "set_down";
-    case FaultReaction::kLand: return "land";
-    case FaultReaction::kDisarmOnBrakes: return "disarm_on_brakes";
-    case FaultReaction::kHoldOpenLoopThenDisarm: return "hold_open_loop_then_disarm";
-  }
-  return "unknown";
-}
-
-bool feedback_trustworthy_after(FirmwareFault f) noexcept {
-  switch (f) {
-    // The estimate is still good: the loop, the law or the path went wrong.
-    case FirmwareFault::kOverruns:
-    case FirmwareFault::kTensionInfeasible:
-    case FirmwareFault::kWorkspace:
-    case FirmwareFault::kSpeedLimit:
-    case FirmwareFault::kNone: return true;
-    default: return false;  // a drive, a bus, the encoders or the geometry cannot be believed
-  }
-}
-
 namespace {
-
-std::int64_t seconds_to_ns(double s) { return static_cast<std::int64_t>(std::llround(s * 1e9)); }
 
 static_assert(kDriveCount == kNumCables, "one drive per cable");
 
@@ -87,6 +37,15 @@ std::array<WinchDrive, kNumCables> make_drives(const CanConfig& c) {
     return WinchDrive(dc.node_id, dc.bus);
   };
   return {d(0), d(1), d(2), d(3)};
+}
+
+PretensionSettings pretension_settings(const FirmwareSettings& s) {
+  return {s.pretension_s, s.home_residual_tolerance_m, s.direction_step_N, s.direction_step_s,
+          s.direction_min_shortening_m};
+}
+
+double seconds_between(std::int64_t from_ns, std::int64_t to_ns) noexcept {
+  return 1e-9 * static_cast<double>(to_ns - from_ns);
 }
 
 }  // namespace
@@ -101,7 +60,11 @@ Firmware::Firmware(const FirmwareConfig& config, std::span<CanBus* const> buses,
       controller_(make_controller(settings.controller, config_.model, config_.gains)),
       cycle_(config_.model, *controller_, settings.cycle),
       rx_buffer_(64),
-      dt_s_(1.0 / settings.rate_hz) {
+      bus_readings_(buses.size()),
+      dt_s_(1.0 / settings.rate_hz),
+      monitor_(config_, dt_s_, settings.home_residual_tolerance_m, buses.size()),
+      pretension_(pretension_settings(settings), cycle_.holding_tensions(config_.model.p_WHome).tension_N),
+      stops_(trajectory, settings.stop_min_s, landing_pose_m(config_), config_.safety.landing_speed_mps) {
   for (const DriveConfig& d : config.can.drives) {
     if (d.bus >= buses_.size() || buses_[d.bus] == nullptr) {
       throw std::invalid_argument("Firmware: can.drives: a drive is on bus " + std::to_string(d.bus) + ", but only " +
@@ -112,11 +75,10 @@ Firmware::Firmware(const FirmwareConfig& config, std::span<CanBus* const> buses,
   for (std::size_t b = 0; b < buses_.size(); ++b)
     for (std::size_t a = 0; a < b; ++a)
       if (buses_[a] == buses_[b]) distinct_bus_[b] = false;
-  error_passive_since_ns_.assign(buses_.size(), 0);
-  bus_off_since_ns_.assign(buses_.size(), 0);
-  holding_tension_N_ = cycle_.holding_tensions(config.model.p_WHome).tension_N;
   last_good_p_WG_m_ = config.model.p_WHome;
 }
+
+// ------------------------------------------------------------- drive I/O
 
 void Firmware::send(std::size_t bus, const CanFrame& f) noexcept {
   if (buses_[bus]->send(f) != SendResult::kQueued) ++counters_.send_failures;
@@ -135,6 +97,11 @@ void Firmware::send_torques(const Vec4& torque_Nm) noexcept {
     send(d.bus(), d.torque_frame(torque_Nm(i)));
   }
   telemetry_.rx_to_tx_us = 1e-3 * static_cast<double>(monotonic_now_ns() - rx_done_ns_);
+}
+
+void Firmware::open_loop(const Vec4& tension_N) noexcept {
+  telemetry_.cycle.tension_cmd_N = tension_N.cwiseMax(0.0);  // the log shows what is commanded
+  send_torques(motor_torques_for_tensions_Nm(config_.model, telemetry_.cycle.tension_cmd_N));
 }
 
 EncoderSample Firmware::encoders(std::int64_t now_ns) noexcept {
@@ -166,7 +133,7 @@ EncoderSample Firmware::encoders(std::int64_t now_ns) noexcept {
   return s;
 }
 
-void Firmware::receive_all(std::int64_t) noexcept {
+void Firmware::receive_all() noexcept {
   for (std::size_t b = 0; b < buses_.size(); ++b) {
     if (!distinct_bus_[b]) continue;  // drained through its first config bus
     for (;;) {
@@ -193,6 +160,27 @@ void Firmware::receive_all(std::int64_t) noexcept {
   }
 }
 
+// ----------------------------------------------------- faults, reactions
+
+bool Firmware::raised(const FaultVerdict& v, std::int64_t now_ns) noexcept {
+  if (!v) return false;
+  fail(v.fault, v.drive, v.detail, now_ns);
+  return true;
+}
+
+// The buses, then the drives (ARMING to LANDING, first in the period).
+bool Firmware::drives_and_buses_ok(std::int64_t now_ns) noexcept {
+  for (std::size_t b = 0; b < buses_.size(); ++b) {
+    bus_readings_[b] = distinct_bus_[b] ? BusReading{true, buses_[b]->state(), buses_[b]->counters().rx_overflow}
+                                        : BusReading{false, BusState::kErrorActive, 0};
+  }
+  if (raised(monitor_.check_buses(bus_readings_, now_ns), now_ns)) return false;
+  const bool armed = state_ != FirmwareState::kBoot && state_ != FirmwareState::kArming;
+  return !raised(monitor_.check_drives(drives_, armed, now_ns), now_ns);
+}
+
+// --------------------------------------------------------- the states
+
 void Firmware::enter(FirmwareState s, std::int64_t now_ns) noexcept {
   state_ = s;
   state_since_ns_ = now_ns;
@@ -209,10 +197,7 @@ void Firmware::enter(FirmwareState s, std::int64_t now_ns) noexcept {
       closed_loop_requests_ = 0;
       arming_errors_cleared_ = false;
       break;
-    case FirmwareState::kPretension:
-      direction_cable_ = 0;
-      direction_stepping_ = false;
-      break;
+    case FirmwareState::kPretension: pretension_.start(now_ns); break;
     case FirmwareState::kTracking: tracking_start_ns_ = now_ns; break;
     case FirmwareState::kLanding: unloading_ = false; break;
     default: break;
@@ -279,195 +264,163 @@ void Firmware::fail(FirmwareFault f, int drive, std::uint32_t detail, std::int64
   }
 }
 
-bool Firmware::check_drives(std::int64_t now_ns) noexcept {
-  const std::int64_t hb_timeout = seconds_to_ns(config_.can.heartbeat_timeout_s);
-  const std::int64_t enc_timeout = seconds_to_ns((config_.safety.encoder_bridge_cycles + 1) * dt_s_);
-  const bool armed = state_ != FirmwareState::kBoot && state_ != FirmwareState::kArming;
-  for (int i = 0; i < kNumCables; ++i) {
-    const WinchDrive& d = drives_[static_cast<std::size_t>(i)];
-    if (!d.alive(now_ns, hb_timeout)) {
-      fail(FirmwareFault::kDriveLost, i, 0, now_ns);
-      return false;
-    }
-    if (!armed) continue;  // errors are cleared while arming
-    if (d.status().axis_error != 0) {
-      fail(FirmwareFault::kDriveError, i, d.status().axis_error, now_ns);
-      return false;
-    }
-    if (!d.closed_loop()) {
-      fail(FirmwareFault::kDriveLeftClosedLoop, i, static_cast<std::uint32_t>(d.status().axis_state), now_ns);
-      return false;
-    }
-    if (!d.encoder_fresh(now_ns, enc_timeout)) {
-      fail(FirmwareFault::kEncoderStale, i, 0, now_ns);
-      return false;
-    }
-  }
-  return true;
-}
-
-bool Firmware::check_buses(std::int64_t now_ns) noexcept {
-  const SafetyConfig& sc = config_.safety;
-  // A bus-off that lasts longer than the encoders may be bridged (a
-  // controller restarting after restart-ms can come back in time).
-  const std::int64_t bridge_ns = seconds_to_ns((sc.encoder_bridge_cycles + 1) * dt_s_);
-  std::uint64_t rx_overflow = 0;
-  for (std::size_t b = 0; b < buses_.size(); ++b) {
-    if (!distinct_bus_[b]) continue;
-    const BusState st = buses_[b]->state();
-    rx_overflow += buses_[b]->counters().rx_overflow;
-    std::int64_t& off_since = bus_off_since_ns_[b];
-    std::int64_t& passive_since = error_passive_since_ns_[b];
-    off_since = st == BusState::kBusOff ? (off_since == 0 ? now_ns : off_since) : 0;
-    passive_since = st == BusState::kErrorPassive ? (passive_since == 0 ? now_ns : passive_since) : 0;
-    if (off_since != 0 && now_ns - off_since >= bridge_ns) {
-      fail(FirmwareFault::kBusOff, -1, static_cast<std::uint32_t>(b), now_ns);
-      return false;
-    }
-    if (passive_since != 0 && now_ns - passive_since >= seconds_to_ns(sc.error_passive_max_s)) {
-      fail(FirmwareFault::kBusErrors, -1, static_cast<std::uint32_t>(b), now_ns);
-      return false;
-    }
-  }
-  if (!rx_overflow_started_) {
-    rx_overflow_started_ = true;
-    rx_overflow_start_ = rx_overflow;
-  }
-  if (rx_overflow - rx_overflow_start_ > sc.rx_overflow_max) {
-    fail(FirmwareFault::kBusErrors, -1, 0, now_ns);
-    return false;
-  }
-  return true;
-}
-
-bool Firmware::check_control(const CycleTelemetry& tm, Fault f, std::int64_t now_ns) noexcept {
-  const SafetyConfig& sc = config_.safety;
-  const RigModel& m = config_.model;
-  if (f == Fault::kNonFiniteOutput || f == Fault::kNonFiniteInput || f == Fault::kFkNoRealSolution) {
-    fail(FirmwareFault::kControl, -1, static_cast<std::uint32_t>(f), now_ns);
-    return false;
-  }
-  // While a drive's estimate is bridged its length is a prediction, and the
-  // lengths stop meeting because of it: the geometric rules (FK residual,
-  // slack) hold their timers until the bridge ends, at most
-  // encoder_bridge_cycles periods, when encoder_stale names that drive. Run
-  // on, they named another (slack of a cable let out at its floor) or none.
-  if (!estimate_missing_) {
-    fk_bad_s_ = tm.fk_residual_m > sc.fk_residual_max_m ? fk_bad_s_ + dt_s_ : 0.0;
-    if (fk_bad_s_ >= sc.fk_residual_s) {
-      fail(FirmwareFault::kFkResidual, -1, 0, now_ns);
-      return false;
-    }
-  }
-  // A cable at its floor tension that keeps paying out while the lengths no
-  // longer meet in one point is slack: its drum pays out more than the grab
-  // moves away (caught, resting, or run off). At the floor tension and paying
-  // out alone is normal: the law lets a cable out at T_min as the grab
-  // moves away from its pulley (the paper's saturated start).
-  for (int i = 0; i < kNumCables; ++i) {
-    const bool slack = tm.tension_cmd_N(i) <= m.tension_min_N * 1.001 && tm.length_rate_mps(i) > sc.slack_rate_mps &&
-                       tm.fk_residual_m > settings_.home_residual_tolerance_m;
-    double& t = slack_s_[static_cast<std::size_t>(i)];
-    if (estimate_missing_) continue;
-    t = slack ? t + dt_s_ : 0.0;
-    if (t >= sc.slack_s) {
-      fail(FirmwareFault::kSlackCable, i, 0, now_ns);
-      return false;
-    }
-  }
-  // LANDING and FAULT_HOLD are already the reaction to the faults below.
-  if (state_ == FirmwareState::kLanding || state_ == FirmwareState::kFaultHold) return true;
-  const Vec3 lo = m.workspace_min_m - Vec3::Constant(sc.workspace_margin_m);
-  const Vec3 hi = m.workspace_max_m + Vec3::Constant(sc.workspace_margin_m);
-  const Vec3& p = tm.p_WG_est_m;
-  if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) {
-    fail(FirmwareFault::kWorkspace, -1, 0, now_ns);
-    return false;
-  }
-  if (tm.v_WG_est_mps.norm() > m.max_speed_mps * sc.speed_margin) {
-    fail(FirmwareFault::kSpeedLimit, -1, 0, now_ns);
-    return false;
-  }
-  infeasible_s_ = tm.tension_feasible ? 0.0 : infeasible_s_ + dt_s_;
-  if (state_ == FirmwareState::kTracking && infeasible_s_ > sc.infeasible_max_s) {
-    fail(FirmwareFault::kTensionInfeasible, -1, 0, now_ns);
-    return false;
-  }
-  return true;
-}
-
-void Firmware::open_loop(const Vec4& tension_N) noexcept {
-  telemetry_.cycle.tension_cmd_N = tension_N.cwiseMax(0.0);  // the log shows what is commanded
-  send_torques(motor_torques_for_tensions_Nm(config_.model, telemetry_.cycle.tension_cmd_N));
-}
-
 // From TRACKING (the reference is the trajectory at telemetry_.tracking_t_s,
-// set with it in control_step): along the path. Otherwise from the last
+// set with it in fly_control): along the path. Otherwise from the last
 // reference, on a straight line.
 void Firmware::plan_stop(double decel_mps2) noexcept {
-  stop_on_path_ = state_ == FirmwareState::kTracking;
-  if (stop_on_path_) {
-    // Before the first TRACKING period's control step (a fault raised at its
-    // start) no reference has been flown yet: the path from its start.
-    path_stop_.plan(trajectory_, std::max(0.0, telemetry_.tracking_t_s), decel_mps2, settings_.stop_min_s);
-  } else {
-    line_stop_.plan(telemetry_.cycle.reference, decel_mps2, settings_.stop_min_s);
+  stops_.plan_stop(state_ == FirmwareState::kTracking, telemetry_.tracking_t_s, telemetry_.cycle.reference, decel_mps2);
+}
+
+void Firmware::on_boot(std::int64_t now_ns, double in_state_s) noexcept {
+  bool all = true;
+  for (const WinchDrive& d : drives_) all = all && d.status().heartbeat_seen && d.status().encoder_seen;
+  if (all) {
+    // The grab is at the configured home at power-up (docs/firmware.md).
+    cycle_.home(encoders(now_ns), config_.model.p_WHome);
+    if (stop_requested_) {
+      finish(FirmwareState::kStopped, false, now_ns);
+    } else {
+      enter(FirmwareState::kArming, now_ns);
+    }
+  } else if (in_state_s > settings_.boot_timeout_s) {
+    int missing = 0;
+    while (missing < kNumCables && drives_[static_cast<std::size_t>(missing)].status().heartbeat_seen &&
+           drives_[static_cast<std::size_t>(missing)].status().encoder_seen)
+      ++missing;
+    fail(FirmwareFault::kBootTimeout, missing, 0, now_ns);
   }
 }
 
-// TRACKING, HOLDING, FAULT_HOLD, LANDING: the law on the reference of the state.
-void Firmware::control_step(std::int64_t now_ns) noexcept {
-  const SafetyConfig& sc = config_.safety;
-  const double in_state_s = 1e-9 * static_cast<double>(now_ns - state_since_ns_);
-  if (state_ == FirmwareState::kLanding && unloading_) {
-    // On the floor: tensions ramp to zero open loop, then the drives idle.
-    const double r = std::clamp(1e-9 * static_cast<double>(now_ns - unload_since_ns_) / sc.unload_s, 0.0, 1.0);
-    open_loop((1.0 - r) * ramp_from_N_);
-    if (r >= 1.0)
-      finish(fault_ == FirmwareFault::kNone ? FirmwareState::kStopped : FirmwareState::kFault, false, now_ns);
+// Request closed loop 20 ms after the mode was set, again every 200 ms for
+// drives that have not confirmed it. A drive whose watchdog expired while
+// the others were still arming (this loop woke late: nothing is lifted yet,
+// so the expiry is the loop's, not the drive's) refuses closed loop until
+// its error is cleared: Clear_Errors goes 20 ms before the retry and always
+// a period before it (Set_Axis_State's lower id would overtake it on the
+// bus). Any other error stays, and arming times out naming the drive and
+// the bits.
+void Firmware::request_closed_loop(double in_state_s) noexcept {
+  const double next_request_s = 0.02 + 0.2 * closed_loop_requests_;
+  if (closed_loop_requests_ > 0 && !arming_errors_cleared_ && in_state_s >= next_request_s - 0.02) {
+    arming_errors_cleared_ = true;
+    for (const WinchDrive& d : drives_)
+      if (!d.closed_loop() &&
+          d.status().axis_error == static_cast<std::uint32_t>(odrive::ODriveError::kWatchdogTimerExpired))
+        send(d.bus(), d.clear_errors_frame());
+  } else if (in_state_s >= next_request_s) {
+    ++closed_loop_requests_;
+    arming_errors_cleared_ = false;
+    for (const WinchDrive& d : drives_)
+      if (!d.closed_loop()) send(d.bus(), d.closed_loop_frame());
+  }
+}
+
+void Firmware::on_arming(std::int64_t now_ns, double in_state_s) noexcept {
+  if (!drives_and_buses_ok(now_ns)) return;
+  send_torques(Vec4::Zero());  // keeps the drives' watchdogs fed
+  request_closed_loop(in_state_s);
+  bool all = true;
+  for (const WinchDrive& d : drives_) all = all && d.closed_loop();
+  if (stop_requested_) {
+    finish(FirmwareState::kStopped, false, now_ns);
+  } else if (all) {
+    enter(FirmwareState::kPretension, now_ns);
+  } else if (in_state_s > settings_.arming_timeout_s) {
+    int first = 0;
+    while (first < kNumCables && drives_[static_cast<std::size_t>(first)].closed_loop()) ++first;
+    const std::uint32_t bits = first < kNumCables ? drives_[static_cast<std::size_t>(first)].status().axis_error : 0;
+    fail(FirmwareFault::kArmingTimeout, first, bits, now_ns);
+  }
+}
+
+void Firmware::on_pretension(std::int64_t now_ns) noexcept {
+  if (!drives_and_buses_ok(now_ns)) return;
+  cycle_.read(encoders(now_ns));
+  const CycleTelemetry& est = cycle_.estimate(dt_s_);
+  telemetry_.cycle = est;
+  if (stop_requested_) {
+    // Nothing tracked yet: set the grab back down on its support.
+    ramp_from_N_ = pretension_.ramp_tension_N(now_ns);
+    enter(FirmwareState::kSetDown, now_ns);
+    open_loop(ramp_from_N_);
     return;
   }
+  const PretensionStep p = pretension_.step(est, now_ns);
+  last_good_tension_N_ = p.tension_N;  // a fault sets down from these
+  if (!raised(p.verdict, now_ns) && p.passed) {
+    enter(FirmwareState::kTracking, now_ns);  // TRACKING from the next period; this one holds
+  }
+  open_loop(p.tension_N);
+}
+
+// TRACKING, HOLDING, FAULT_HOLD, LANDING: the law on the reference of the
+// state (on the floor, LANDING unloads open loop).
+void Firmware::on_control(std::int64_t now_ns, double in_state_s) noexcept {
+  if (!drives_and_buses_ok(now_ns)) {
+    if (state_ == FirmwareState::kFaultOpenLoop) open_loop(last_good_tension_N_);
+    return;
+  }
+  if (state_ == FirmwareState::kLanding && unloading_) {
+    // On the floor: tensions ramp to zero open loop, then the drives idle.
+    ramp_down(seconds_between(unload_since_ns_, now_ns), config_.safety.unload_s, now_ns);
+    return;
+  }
+  if (fly_control(now_ns, in_state_s)) advance_control(now_ns, in_state_s);
+}
+
+// One period of the law on the state's reference; false when the monitor
+// raised a fault (this period's reaction is then already sent).
+bool Firmware::fly_control(std::int64_t now_ns, double in_state_s) noexcept {
   cycle_.read(encoders(now_ns));
   TrajectorySample ref;
-  telemetry_.tracking_t_s = 1e-9 * static_cast<double>(now_ns - tracking_start_ns_);
+  telemetry_.tracking_t_s = seconds_between(tracking_start_ns_, now_ns);
   switch (state_) {
     case FirmwareState::kTracking: ref = trajectory_.sample(telemetry_.tracking_t_s); break;
-    case FirmwareState::kLanding: ref = landing_.sample(in_state_s); break;
-    default: ref = stop_sample(in_state_s); break;  // HOLDING, FAULT_HOLD
+    case FirmwareState::kLanding: ref = stops_.landing_sample(in_state_s); break;
+    default: ref = stops_.stop_sample(in_state_s); break;  // HOLDING, FAULT_HOLD
   }
   const Fault f = cycle_.update(ref, dt_s_);
   telemetry_.cycle = cycle_.telemetry();
-  if (!check_control(telemetry_.cycle, f, now_ns)) {
+  const MotionRules rules = state_ == FirmwareState::kTracking  ? MotionRules::kTracking
+                            : state_ == FirmwareState::kHolding ? MotionRules::kStopping
+                                                                : MotionRules::kReacting;
+  if (raised(monitor_.check_control(telemetry_.cycle, f, estimate_missing_, rules), now_ns)) {
     // FAULT_HOLD: this period's law output is still good; FAULT_OPEN_LOOP:
     // the last good tensions; FAULT: the drives were just disarmed.
     if (state_ == FirmwareState::kFaultHold) send_torques(cycle_.motor_torque_Nm());
     if (state_ == FirmwareState::kFaultOpenLoop) open_loop(last_good_tension_N_);
-    return;
+    return false;
   }
   send_torques(cycle_.motor_torque_Nm());
   if (fault_ == FirmwareFault::kNone) {
     last_good_tension_N_ = telemetry_.cycle.tension_cmd_N;
     last_good_p_WG_m_ = telemetry_.cycle.p_WG_est_m;
   }
+  return true;
+}
 
+// The control states' ends: TRACKING's duration or a stop request, the stop
+// and its hold, the landing.
+void Firmware::advance_control(std::int64_t now_ns, double in_state_s) noexcept {
+  const double half_period_s = 0.5 * dt_s_;
   switch (state_) {
     case FirmwareState::kTracking:
-      if (stop_requested_ || telemetry_.tracking_t_s + 0.5 * dt_s_ >= settings_.tracking_duration_s) {
+      if (stop_requested_ || telemetry_.tracking_t_s + half_period_s >= settings_.tracking_duration_s) {
         plan_stop(settings_.stop_decel_mps2);
         enter(FirmwareState::kHolding, now_ns);
       }
       break;
     case FirmwareState::kHolding:
     case FirmwareState::kFaultHold: {
-      const double hold_s = state_ == FirmwareState::kHolding ? settings_.hold_s : sc.fault_hold_s;
-      if (in_state_s + 0.5 * dt_s_ >= stop_duration_s() + hold_s) {
-        landing_.plan(stop_rest_point_m(), landing_pose_m(config_), sc.landing_speed_mps, 0.5);
+      const double hold_s = state_ == FirmwareState::kHolding ? settings_.hold_s : config_.safety.fault_hold_s;
+      if (in_state_s + half_period_s >= stops_.stop_duration_s() + hold_s) {
+        stops_.plan_landing();
         enter(FirmwareState::kLanding, now_ns);
       }
       break;
     }
     case FirmwareState::kLanding:
-      if (in_state_s + 0.5 * dt_s_ >= landing_.duration_s()) {
+      if (in_state_s + half_period_s >= stops_.landing_duration_s()) {
         unloading_ = true;
         unload_since_ns_ = now_ns;
         ramp_from_N_ = telemetry_.cycle.tension_cmd_N;
@@ -477,6 +430,21 @@ void Firmware::control_step(std::int64_t now_ns) noexcept {
   }
 }
 
+void Firmware::on_fault_open_loop(std::int64_t now_ns, double in_state_s) noexcept {
+  // The estimate is not believed: the last good tensions, open loop (this
+  // also feeds the remaining drives' watchdogs), then disarm.
+  open_loop(last_good_tension_N_);
+  if (in_state_s + 0.5 * dt_s_ >= config_.safety.open_loop_hold_s) finish(FirmwareState::kFault, true, now_ns);
+}
+
+// SET_DOWN and the landing's unload: the tensions from ramp_from_N_ to zero
+// over ramp_s, open loop; then the drives idle.
+void Firmware::ramp_down(double elapsed_s, double ramp_s, std::int64_t now_ns) noexcept {
+  const double r = std::clamp(elapsed_s / ramp_s, 0.0, 1.0);
+  open_loop((1.0 - r) * ramp_from_N_);
+  if (r >= 1.0) finish(fault_ == FirmwareFault::kNone ? FirmwareState::kStopped : FirmwareState::kFault, false, now_ns);
+}
+
 void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
   if (!started_) {
     started_ = true;
@@ -484,170 +452,31 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
     state_since_ns_ = now_ns;
   }
   ++counters_.steps;
-  if (overran) {
-    ++counters_.overruns;
-    ++consecutive_overruns_;
-  } else {
-    consecutive_overruns_ = 0;
-  }
-  telemetry_.t_s = 1e-9 * static_cast<double>(now_ns - t0_ns_);
+  if (overran) ++counters_.overruns;
+  telemetry_.t_s = seconds_between(t0_ns_, now_ns);
   telemetry_.overran = overran;
   telemetry_.rx_to_tx_us = -1.0;
   const std::uint64_t send_failures_before = counters_.send_failures;
-  receive_all(now_ns);
+  receive_all();
   rx_done_ns_ = monotonic_now_ns();
-  const SafetyConfig& sc = config_.safety;
+  (void)raised(monitor_.check_overruns(overran), now_ns);  // fail() ignores it once the run is over
 
-  if (state_ != FirmwareState::kFault && state_ != FirmwareState::kStopped) {
-    if (consecutive_overruns_ >= sc.overrun_periods) fail(FirmwareFault::kOverruns, -1, 0, now_ns);
-  }
-  const double in_state_s = 1e-9 * static_cast<double>(now_ns - state_since_ns_);
-
+  const double in_state_s = seconds_between(state_since_ns_, now_ns);
   switch (state_) {
-    case FirmwareState::kBoot: {
-      bool all = true;
-      for (const WinchDrive& d : drives_) all = all && d.status().heartbeat_seen && d.status().encoder_seen;
-      if (all) {
-        // The grab is at the configured home at power-up (docs/firmware.md).
-        cycle_.home(encoders(now_ns), config_.model.p_WHome);
-        if (stop_requested_) {
-          finish(FirmwareState::kStopped, false, now_ns);
-        } else {
-          enter(FirmwareState::kArming, now_ns);
-        }
-      } else if (in_state_s > settings_.boot_timeout_s) {
-        int missing = 0;
-        while (missing < kNumCables && drives_[static_cast<std::size_t>(missing)].status().heartbeat_seen &&
-               drives_[static_cast<std::size_t>(missing)].status().encoder_seen)
-          ++missing;
-        fail(FirmwareFault::kBootTimeout, missing, 0, now_ns);
-      }
-      break;
-    }
-    case FirmwareState::kArming: {
-      if (!check_buses(now_ns) || !check_drives(now_ns)) break;
-      send_torques(Vec4::Zero());  // keeps the drives' watchdogs fed
-      // Request closed loop 20 ms after the mode was set, again every 200 ms
-      // for drives that have not confirmed it. A drive whose watchdog expired
-      // while the others were still arming (this loop woke late: nothing is
-      // lifted yet, so the expiry is the loop's, not the drive's) refuses
-      // closed loop until its error is cleared: Clear_Errors goes 20 ms
-      // before the retry and always a period before it (Set_Axis_State's
-      // lower id would overtake it on the bus). Any other error stays, and
-      // arming times out naming the drive and the bits.
-      const double next_request_s = 0.02 + 0.2 * closed_loop_requests_;
-      if (closed_loop_requests_ > 0 && !arming_errors_cleared_ && in_state_s >= next_request_s - 0.02) {
-        arming_errors_cleared_ = true;
-        for (const WinchDrive& d : drives_)
-          if (!d.closed_loop() &&
-              d.status().axis_error == static_cast<std::uint32_t>(odrive::ODriveError::kWatchdogTimerExpired))
-            send(d.bus(), d.clear_errors_frame());
-      } else if (in_state_s >= next_request_s) {
-        ++closed_loop_requests_;
-        arming_errors_cleared_ = false;
-        for (const WinchDrive& d : drives_)
-          if (!d.closed_loop()) send(d.bus(), d.closed_loop_frame());
-      }
-      bool all = true;
-      for (const WinchDrive& d : drives_) all = all && d.closed_loop();
-      if (stop_requested_) {
-        finish(FirmwareState::kStopped, false, now_ns);
-      } else if (all) {
-        enter(FirmwareState::kPretension, now_ns);
-      } else if (in_state_s > settings_.arming_timeout_s) {
-        int first = 0;
-        while (first < kNumCables && drives_[static_cast<std::size_t>(first)].closed_loop()) ++first;
-        const std::uint32_t bits =
-            first < kNumCables ? drives_[static_cast<std::size_t>(first)].status().axis_error : 0;
-        fail(FirmwareFault::kArmingTimeout, first, bits, now_ns);
-      }
-      break;
-    }
-    case FirmwareState::kPretension: {
-      if (!check_buses(now_ns) || !check_drives(now_ns)) break;
-      cycle_.read(encoders(now_ns));
-      const CycleTelemetry& est = cycle_.estimate(dt_s_);
-      telemetry_.cycle = est;
-      const double ramp = std::clamp(in_state_s / settings_.pretension_s, 0.0, 1.0);
-      Vec4 tension = ramp * holding_tension_N_;
-      if (stop_requested_) {
-        // Nothing tracked yet: set the grab back down on its support.
-        ramp_from_N_ = tension;
-        enter(FirmwareState::kSetDown, now_ns);
-        open_loop(tension);
-        break;
-      }
-      if (ramp >= 1.0) {
-        if (!direction_stepping_ && direction_cable_ == 0 &&
-            !(est.fk_residual_m <= settings_.home_residual_tolerance_m)) {
-          last_good_tension_N_ = tension;
-          fail(FirmwareFault::kHomeInconsistent, -1, 0, now_ns);
-          open_loop(tension);
-          break;
-        }
-        // Direction check: one cable at a time, a tension step must shorten it.
-        const double step_s = settings_.direction_step_s;
-        if (!direction_stepping_) {
-          direction_stepping_ = true;
-          direction_since_ns_ = now_ns;
-          direction_length_before_m_ = est.length_m(direction_cable_);
-        }
-        const double in_step_s = 1e-9 * static_cast<double>(now_ns - direction_since_ns_);
-        if (in_step_s < step_s) {
-          tension(direction_cable_) += settings_.direction_step_N;
-        } else {
-          const double change_m = est.length_m(direction_cable_) - direction_length_before_m_;
-          if (!(change_m <= -settings_.direction_min_shortening_m)) {
-            last_good_tension_N_ = tension;
-            fail(FirmwareFault::kDirectionCheck, direction_cable_, 0, now_ns);
-            open_loop(tension);
-            break;
-          }
-          direction_stepping_ = false;
-          if (++direction_cable_ == kNumCables) {
-            enter(FirmwareState::kTracking, now_ns);
-            // fall through to TRACKING next period; hold this period
-          }
-        }
-      }
-      last_good_tension_N_ = tension;
-      open_loop(tension);
-      break;
-    }
+    case FirmwareState::kBoot: on_boot(now_ns, in_state_s); break;
+    case FirmwareState::kArming: on_arming(now_ns, in_state_s); break;
+    case FirmwareState::kPretension: on_pretension(now_ns); break;
     case FirmwareState::kTracking:
     case FirmwareState::kHolding:
     case FirmwareState::kFaultHold:
-    case FirmwareState::kLanding: {
-      if (!check_buses(now_ns) || !check_drives(now_ns)) {
-        if (state_ == FirmwareState::kFaultOpenLoop) open_loop(last_good_tension_N_);
-        break;
-      }
-      control_step(now_ns);
-      break;
-    }
-    case FirmwareState::kFaultOpenLoop: {
-      // The estimate is not believed: the last good tensions, open loop (this
-      // also feeds the remaining drives' watchdogs), then disarm.
-      open_loop(last_good_tension_N_);
-      if (in_state_s + 0.5 * dt_s_ >= sc.open_loop_hold_s) finish(FirmwareState::kFault, true, now_ns);
-      break;
-    }
-    case FirmwareState::kSetDown: {
-      const double r = std::clamp(in_state_s / settings_.pretension_s, 0.0, 1.0);
-      open_loop((1.0 - r) * ramp_from_N_);
-      if (r >= 1.0)
-        finish(fault_ == FirmwareFault::kNone ? FirmwareState::kStopped : FirmwareState::kFault, false, now_ns);
-      break;
-    }
+    case FirmwareState::kLanding: on_control(now_ns, in_state_s); break;
+    case FirmwareState::kFaultOpenLoop: on_fault_open_loop(now_ns, in_state_s); break;
+    case FirmwareState::kSetDown: ramp_down(in_state_s, settings_.pretension_s, now_ns); break;
     case FirmwareState::kStopped:
     case FirmwareState::kFault: break;
   }
   // A period in which a bus refused a frame; a run of them is a fault.
-  // (While a bus is bus-off its refused frames are the bus-off rule's.)
-  bool any_bus_off = false;
-  for (const std::int64_t since : bus_off_since_ns_) any_bus_off = any_bus_off || since != 0;
-  send_failure_run_ = counters_.send_failures != send_failures_before && !any_bus_off ? send_failure_run_ + 1 : 0;
-  if (send_failure_run_ >= sc.send_failure_periods) fail(FirmwareFault::kBusErrors, -1, 0, now_ns);
+  (void)raised(monitor_.check_send_failures(counters_.send_failures != send_failures_before), now_ns);
   telemetry_.state = state_;
   telemetry_.fault = fault_;
   telemetry_.reaction = reaction_;

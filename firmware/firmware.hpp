@@ -47,6 +47,10 @@
 #include "control/cycle.hpp"
 #include "control/trajectory.hpp"
 #include "firmware/firmware_config.hpp"
+#include "firmware/firmware_fault.hpp"
+#include "firmware/pretension_check.hpp"
+#include "firmware/safety_monitor.hpp"
+#include "firmware/stop_planner.hpp"
 #include "hal/can_bus.hpp"
 #include "hal/winch_drive.hpp"
 
@@ -66,45 +70,7 @@ enum class FirmwareState : std::uint8_t {
   kSetDown = 10,
 };
 
-// Numbered, stable: they appear in logs and metrics. Only append.
-enum class FirmwareFault : std::uint16_t {
-  kNone = 0,
-  kBootTimeout = 1,          // not every drive sent a heartbeat and an encoder estimate in time
-  kArmingTimeout = 2,        // not every drive confirmed closed loop in time
-  kDriveLost = 3,            // heartbeat older than heartbeat_timeout_s
-  kDriveError = 4,           // a heartbeat reported axis error bits
-  kDriveLeftClosedLoop = 5,  // an armed axis is no longer in CLOSED_LOOP_CONTROL
-  kEncoderStale = 6,         // encoder estimate older than encoder_timeout_s
-  kHomeInconsistent = 7,     // cable lengths at home do not meet in one point
-  kDirectionCheck = 8,       // a tension step did not shorten its cable
-  kOverruns = 9,             // too many consecutive loop overruns
-  kBusOff = 10,              // a bus went bus-off
-  kControl = 11,             // the control cycle reported non-finite input/output or no FK solution
-  kTensionInfeasible = 12,   // the wanted force was out of the tension box for too long
-  kWorkspace = 13,           // the estimated position left the workspace (plus margin)
-  kSpeedLimit = 14,          // the estimated speed exceeded the limit (times the margin)
-  kSlackCable = 15,          // a cable at its tension floor kept paying out
-  kBusErrors = 16,           // send failures, receive overflow or error-passive past their thresholds
-  kFkResidual = 17,          // the lengths stopped meeting in one point (drum slip, wrong length)
-};
-
-// How a fault is met (docs/safety.md). Numbered, stable.
-enum class FaultReaction : std::uint8_t {
-  kNone = 0,
-  kDisarm = 1,          // nothing lifted yet: disarm now
-  kSetDown = 2,         // pretensioning: ramp the tensions down onto the support, then idle
-  kLand = 3,            // trustworthy feedback: hold, land at the landing pose, then idle
-  kDisarmOnBrakes = 4,  // feedback not trustworthy, every winch braked: Estop now, the brakes hold
-  kHoldOpenLoopThenDisarm =
-      5,  // feedback not trustworthy, a winch without brake: hold the last good tensions, then Estop
-};
-
-// Whether the firmware can still trust its position estimate after f.
-[[nodiscard]] bool feedback_trustworthy_after(FirmwareFault f) noexcept;
-
 [[nodiscard]] std::string_view firmware_state_name(FirmwareState s) noexcept;
-[[nodiscard]] std::string_view firmware_fault_name(FirmwareFault f) noexcept;
-[[nodiscard]] std::string_view fault_reaction_name(FaultReaction r) noexcept;
 
 struct FirmwareSettings {
   double rate_hz = 1000.0;
@@ -193,19 +159,32 @@ class Firmware {
   [[nodiscard]] std::size_t bus_count() const noexcept { return buses_.size(); }
 
  private:
-  void receive_all(std::int64_t now_ns) noexcept;
+  // Drive I/O.
+  void receive_all() noexcept;
   void send(std::size_t bus, const CanFrame& f) noexcept;
   void send_torques(const Vec4& torque_Nm) noexcept;
-  void enter(FirmwareState s, std::int64_t now_ns) noexcept;
-  void fail(FirmwareFault f, int drive, std::uint32_t detail, std::int64_t now_ns) noexcept;
-  bool check_drives(std::int64_t now_ns) noexcept;  // false: a fault was raised
-  bool check_buses(std::int64_t now_ns) noexcept;   // false: a fault was raised
-  bool check_control(const CycleTelemetry& tm, Fault f, std::int64_t now_ns) noexcept;
-  void control_step(std::int64_t now_ns) noexcept;  // TRACKING .. LANDING
   void open_loop(const Vec4& tension_N) noexcept;
-  void finish(FirmwareState final_state, bool estop, std::int64_t now_ns) noexcept;
-  [[nodiscard]] bool all_braked() const noexcept;
   [[nodiscard]] EncoderSample encoders(std::int64_t now_ns) noexcept;
+  [[nodiscard]] bool all_braked() const noexcept;
+
+  // The state machine: one handler per state (step() dispatches).
+  void on_boot(std::int64_t now_ns, double in_state_s) noexcept;
+  void on_arming(std::int64_t now_ns, double in_state_s) noexcept;
+  void request_closed_loop(double in_state_s) noexcept;  // ARMING's requests and retries
+  void on_pretension(std::int64_t now_ns) noexcept;
+  void on_control(std::int64_t now_ns, double in_state_s) noexcept;  // TRACKING, HOLDING, FAULT_HOLD, LANDING
+  [[nodiscard]] bool fly_control(std::int64_t now_ns, double in_state_s) noexcept;  // false: a fault
+  void advance_control(std::int64_t now_ns, double in_state_s) noexcept;
+  void on_fault_open_loop(std::int64_t now_ns, double in_state_s) noexcept;
+  void ramp_down(double elapsed_s, double ramp_s, std::int64_t now_ns) noexcept;  // SET_DOWN, the unload
+  void enter(FirmwareState s, std::int64_t now_ns) noexcept;
+  void plan_stop(double decel_mps2) noexcept;
+
+  // Faults and their reactions.
+  [[nodiscard]] bool raised(const FaultVerdict& v, std::int64_t now_ns) noexcept;  // true: v was a fault
+  [[nodiscard]] bool drives_and_buses_ok(std::int64_t now_ns) noexcept;            // false: a fault was raised
+  void fail(FirmwareFault f, int drive, std::uint32_t detail, std::int64_t now_ns) noexcept;
+  void finish(FirmwareState final_state, bool estop, std::int64_t now_ns) noexcept;
 
   const FirmwareConfig config_;
   FirmwareSettings settings_;
@@ -218,7 +197,13 @@ class Firmware {
   // Several config buses may share one CanBus: distinct_bus_[b] is true for
   // the first config bus on its CanBus (drained and checked once).
   std::vector<bool> distinct_bus_;
+  std::vector<BusReading> bus_readings_;  // this period's, for the monitor
   double dt_s_;
+  SafetyMonitor monitor_;
+  PretensionCheck pretension_;
+  // HOLDING's and FAULT_HOLD's reference (along the path from TRACKING,
+  // straight from a stop under way) and LANDING's.
+  StopPlanner stops_;
 
   FirmwareState state_ = FirmwareState::kBoot;
   FirmwareFault fault_ = FirmwareFault::kNone;
@@ -230,46 +215,15 @@ class Firmware {
   Vec4 last_good_tension_N_ = Vec4::Zero();  // the last tensions commanded before a fault
   Vec3 last_good_p_WG_m_ = Vec3::Zero();     // the last position estimate before a fault
   Vec4 ramp_from_N_ = Vec4::Zero();          // SET_DOWN / unload: tensions at the start of the ramp
-  MoveProfile landing_{};
   bool unloading_ = false;
   std::int64_t unload_since_ns_ = 0;
-  double infeasible_s_ = 0.0, fk_bad_s_ = 0.0;
-  std::array<double, kNumCables> slack_s_{};
   bool estimate_missing_ = false;  // a drive's estimate is being bridged (encoders())
-  int send_failure_run_ = 0;
-  std::uint64_t rx_overflow_start_ = 0;
-  bool rx_overflow_started_ = false;
-  std::vector<std::int64_t> error_passive_since_ns_;  // per bus, 0: not error-passive
-  std::vector<std::int64_t> bus_off_since_ns_;        // per bus, 0: not bus-off
   bool stop_requested_ = false;
   bool started_ = false;
   std::int64_t t0_ns_ = 0, state_since_ns_ = 0, tracking_start_ns_ = 0;
-  int consecutive_overruns_ = 0;
   int closed_loop_requests_ = 0;
   bool arming_errors_cleared_ = false;  // Clear_Errors sent for the next closed-loop request
-  Vec4 holding_tension_N_ = Vec4::Zero();
-  std::int64_t rx_done_ns_ = 0;  // real monotonic time at the end of receive_all()
-  int direction_cable_ = 0;      // PRETENSION direction check: cable under test
-  bool direction_stepping_ = false;
-  std::int64_t direction_since_ns_ = 0;
-  double direction_length_before_m_ = 0.0;
-  // HOLDING's and FAULT_HOLD's reference: a stop from TRACKING follows the
-  // trajectory's path (PathStop, the stop verify_stop_paths checks before
-  // motion); one from a reference that is already stopping (a fault while
-  // HOLDING) comes to rest on a straight line (StopProfile).
-  bool stop_on_path_ = false;
-  PathStop path_stop_{};
-  StopProfile line_stop_{};
-  void plan_stop(double decel_mps2) noexcept;
-  [[nodiscard]] TrajectorySample stop_sample(double t_since_s) const noexcept {
-    return stop_on_path_ ? path_stop_.sample(t_since_s) : line_stop_.sample(t_since_s);
-  }
-  [[nodiscard]] double stop_duration_s() const noexcept {
-    return stop_on_path_ ? path_stop_.duration_s() : line_stop_.duration_s();
-  }
-  [[nodiscard]] const Vec3& stop_rest_point_m() const noexcept {
-    return stop_on_path_ ? path_stop_.rest_point_m() : line_stop_.rest_point_m();
-  }
+  std::int64_t rx_done_ns_ = 0;         // real monotonic time at the end of receive_all()
   FirmwareTelemetry telemetry_{};
   FirmwareCounters counters_{};
 };

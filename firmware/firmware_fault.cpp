@@ -1,0 +1,53 @@
+#include "firmware/firmware_fault.hpp"
+
+namespace cdpr {
+
+std::string_view firmware_fault_name(FirmwareFault f) noexcept {
+  switch (f) {
+    case FirmwareFault::kNone: return "none";
+    case FirmwareFault::kBootTimeout: return "boot_timeout";
+    case FirmwareFault::kArmingTimeout: return "arming_timeout";
+    case FirmwareFault::kDriveLost: return "drive_lost";
+    case FirmwareFault::kDriveError: return "drive_error";
+    case FirmwareFault::kDriveLeftClosedLoop: return "drive_left_closed_loop";
+    case FirmwareFault::kEncoderStale: return "encoder_stale";
+    case FirmwareFault::kHomeInconsistent: return "home_inconsistent";
+    case FirmwareFault::kDirectionCheck: return "direction_check";
+    case FirmwareFault::kOverruns: return "overruns";
+    case FirmwareFault::kBusOff: return "bus_off";
+    case FirmwareFault::kControl: return "control";
+    case FirmwareFault::kTensionInfeasible: return "tension_infeasible";
+    case FirmwareFault::kWorkspace: return "workspace";
+    case FirmwareFault::kSpeedLimit: return "speed_limit";
+    case FirmwareFault::kSlackCable: return "slack_cable";
+    case FirmwareFault::kBusErrors: return "bus_errors";
+    case FirmwareFault::kFkResidual: return "fk_residual";
+  }
+  return "unknown";
+}
+
+std::string_view fault_reaction_name(FaultReaction r) noexcept {
+  switch (r) {
+    case FaultReaction::kNone: return "none";
+    case FaultReaction::kDisarm: return "disarm";
+    case FaultReaction::kSetDown: return "set_down";
+    case FaultReaction::kLand: return "land";
+    case FaultReaction::kDisarmOnBrakes: return "disarm_on_brakes";
+    case FaultReaction::kHoldOpenLoopThenDisarm: return "hold_open_loop_then_disarm";
+  }
+  return "unknown";
+}
+
+bool feedback_trustworthy_after(FirmwareFault f) noexcept {
+  switch (f) {
+    // The estimate is still good: the loop, the law or the path went wrong.
+    case FirmwareFault::kOverruns:
+    case FirmwareFault::kTensionInfeasible:
+    case FirmwareFault::kWorkspace:
+    case FirmwareFault::kSpeedLimit:
+    case FirmwareFault::kNone: return true;
+    default: return false;  // a drive, a bus, the encoders or the geometry cannot be believed
+  }
+}
+
+}  // namespace cdpr

@@ -1,0 +1,59 @@
+// PRETENSION (docs/firmware.md): the tensions ramp from zero to the
+// gravity-holding tensions at home over pretension_s; then the home lengths
+// must meet in one point (FK residual within home_residual_tolerance_m),
+// and a direction_step_N step on each cable in turn, for direction_step_s,
+// must shorten that cable by direction_min_shortening_m. A small state
+// machine: start() at PRETENSION entry, then one step() a period with the
+// period's estimate; it says what to command and whether the check failed
+// (naming the cable) or passed. Allocation-free, noexcept.
+#pragma once
+
+#include <cstdint>
+
+#include "control/cycle.hpp"
+#include "control/types.hpp"
+#include "firmware/firmware_fault.hpp"
+
+namespace cdpr {
+
+struct PretensionSettings {
+  double pretension_s = 1.0;
+  double home_residual_tolerance_m = 2e-3;
+  double direction_step_N = 1.0;
+  double direction_step_s = 0.04;
+  double direction_min_shortening_m = 2e-5;
+};
+
+struct PretensionStep {
+  Vec4 tension_N = Vec4::Zero();  // to command this period
+  // home_inconsistent (no drive), direction_check (naming the cable), or none.
+  FaultVerdict verdict{};
+  bool passed = false;  // every cable passed: tracking may begin (next period)
+};
+
+class PretensionCheck {
+ public:
+  PretensionCheck(const PretensionSettings& settings, const Vec4& holding_tension_N) noexcept
+      : settings_(settings), holding_tension_N_(holding_tension_N) {}
+
+  void start(std::int64_t now_ns) noexcept;
+  // The ramp's tensions at now_ns, without a direction step.
+  [[nodiscard]] Vec4 ramp_tension_N(std::int64_t now_ns) const noexcept;
+  // est: this period's estimate (lengths, FK residual).
+  [[nodiscard]] PretensionStep step(const CycleTelemetry& est, std::int64_t now_ns) noexcept;
+
+  [[nodiscard]] int cable_under_test() const noexcept { return cable_; }
+
+ private:
+  [[nodiscard]] double ramp(std::int64_t now_ns) const noexcept;
+
+  PretensionSettings settings_;
+  Vec4 holding_tension_N_;
+  std::int64_t start_ns_ = 0;
+  int cable_ = 0;  // the cable under test
+  bool stepping_ = false;
+  std::int64_t step_since_ns_ = 0;
+  double length_before_m_ = 0.0;
+};
+
+}  // namespace cdpr

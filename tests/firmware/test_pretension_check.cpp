@@ -1,0 +1,139 @@
+// PRETENSION's ramp, home-consistency check and one-cable-at-a-time
+// direction check (firmware/pretension_check.hpp) against a toy rig whose
+// cables shorten (or, miswired, lengthen) in proportion to the tension
+// above the holding tensions, one period late.
+#include "firmware/pretension_check.hpp"
+
+#include <gtest/gtest.h>
+
+#include <optional>
+
+namespace cdpr {
+namespace {
+
+constexpr std::int64_t kPeriod_ns = 1'000'000;
+
+struct ToyRig {
+  PretensionSettings settings{};
+  Vec4 holding_N = Vec4(10.0, 11.0, 12.0, 13.0);
+  Vec4 sign = Vec4::Ones();    // +1: more tension shortens the cable; -1: a reversed winch
+  double residual_m = 0.5e-3;  // the home lengths' FK residual
+  double m_per_N = 1e-3;       // how far a cable shortens per newton above holding
+  PretensionCheck check{settings, holding_N};
+  CycleTelemetry est{};
+  std::int64_t now_ns = 0;
+
+  ToyRig() {
+    est.length_m = Vec4::Constant(3.0);
+    check.start(now_ns);
+  }
+  // One period: the estimate of the last command, then the check's step.
+  PretensionStep period() {
+    est.fk_residual_m = residual_m;
+    const PretensionStep s = check.step(est, now_ns);
+    const Vec4 above_N = (s.tension_N - holding_N).cwiseMax(0.0);
+    est.length_m = Vec4::Constant(3.0) - m_per_N * sign.cwiseProduct(above_N);
+    now_ns += kPeriod_ns;
+    return s;
+  }
+  // Periods until the check fails or passes (at most `max`); the last step.
+  std::optional<PretensionStep> run(int max, int* periods = nullptr) {
+    for (int i = 1; i <= max; ++i) {
+      const PretensionStep s = period();
+      if (s.verdict || s.passed) {
+        if (periods != nullptr) *periods = i;
+        return s;
+      }
+    }
+    return std::nullopt;
+  }
+};
+
+TEST(PretensionCheck, TheTensionsRampLinearlyToTheHoldingTensions) {
+  ToyRig rig;
+  EXPECT_EQ(rig.period().tension_N, Vec4::Zero());
+  while (rig.now_ns < 500 * kPeriod_ns) (void)rig.period();
+  const PretensionStep half = rig.period();
+  EXPECT_TRUE(half.tension_N.isApprox(0.5 * rig.holding_N, 1e-12));
+  EXPECT_FALSE(half.verdict);
+  EXPECT_EQ(rig.check.ramp_tension_N(rig.now_ns + 10 * 1'000'000'000LL), rig.holding_N);
+}
+
+TEST(PretensionCheck, AConsistentHomeAndFourShorteningCablesPassOneCableAtATime) {
+  ToyRig rig;
+  int periods = 0;
+  const auto s = rig.run(5000, &periods);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_TRUE(s->passed);
+  EXPECT_FALSE(s->verdict);
+  // The ramp's 1 s (period 0 to 1000), then per cable a 40 ms step and the
+  // period that judges it: the fourth is judged 4 x 41 periods later.
+  const int step_periods = static_cast<int>(rig.settings.direction_step_s * 1e3 + 0.5);
+  EXPECT_EQ(periods, 1001 + 4 * (step_periods + 1) - 1);
+  EXPECT_EQ(s->tension_N, rig.holding_N);  // the judging period: no step
+}
+
+TEST(PretensionCheck, EachStepAddsTheStepTensionToTheCableUnderTestOnly) {
+  ToyRig rig;
+  std::array<bool, kNumCables> stepped{};
+  for (int i = 0; i < 1300; ++i) {
+    const int cable = rig.check.cable_under_test();
+    const PretensionStep s = rig.period();
+    const Vec4 extra_N = s.tension_N - rig.check.ramp_tension_N(rig.now_ns - kPeriod_ns);
+    for (int c = 0; c < kNumCables; ++c) {
+      if (c != cable) {
+        ASSERT_EQ(extra_N(c), 0.0) << i;
+      }
+      if (extra_N(c) != 0.0) {
+        ASSERT_EQ(extra_N(c), rig.settings.direction_step_N);
+        stepped[static_cast<std::size_t>(c)] = true;
+      }
+    }
+    if (s.passed) break;
+  }
+  EXPECT_EQ(stepped, (std::array<bool, kNumCables>{true, true, true, true}));
+}
+
+TEST(PretensionCheck, AReversedWinchFailsTheDirectionCheckNamingItsCable) {
+  ToyRig rig;
+  rig.sign(2) = -1.0;
+  const auto s = rig.run(5000);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_FALSE(s->passed);
+  EXPECT_EQ(s->verdict.fault, FirmwareFault::kDirectionCheck);
+  EXPECT_EQ(s->verdict.drive, 2);
+  EXPECT_EQ(s->tension_N, rig.holding_N);
+}
+
+TEST(PretensionCheck, ACableThatShortensTooLittleFailsTheDirectionCheck) {
+  ToyRig rig;
+  rig.m_per_N = 0.5 * rig.settings.direction_min_shortening_m / rig.settings.direction_step_N;
+  const auto s = rig.run(5000);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_EQ(s->verdict.fault, FirmwareFault::kDirectionCheck);
+  EXPECT_EQ(s->verdict.drive, 0);
+}
+
+TEST(PretensionCheck, HomeLengthsThatDoNotMeetFailAtTheEndOfTheRampBeforeAnyStep) {
+  ToyRig rig;
+  rig.residual_m = 2.0 * rig.settings.home_residual_tolerance_m;
+  int periods = 0;
+  const auto s = rig.run(5000, &periods);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_EQ(s->verdict.fault, FirmwareFault::kHomeInconsistent);
+  EXPECT_EQ(s->verdict.drive, -1);
+  EXPECT_EQ(periods, 1001);  // the first period at the full holding tensions
+  EXPECT_EQ(s->tension_N, rig.holding_N);
+}
+
+TEST(PretensionCheck, StartingAgainBeginsWithTheRampAndTheFirstCable) {
+  ToyRig rig;
+  for (int i = 0; i < 1100; ++i) (void)rig.period();
+  ASSERT_GT(rig.check.cable_under_test(), 0);
+  rig.check.start(rig.now_ns);
+  EXPECT_EQ(rig.check.cable_under_test(), 0);
+  EXPECT_EQ(rig.period().tension_N, Vec4::Zero());
+}
+
+}  // namespace
+}  // namespace cdpr
