@@ -1,9 +1,6 @@
 #include "firmware/firmware.hpp"
 
 #include <algorithm>
-#include <cmath>
-#include <stdexcept>
-#include <string>
 
 #include "control/kinematics.hpp"
 #include "hal/clock.hpp"
@@ -29,16 +26,6 @@ std::string_view firmware_state_name(FirmwareState s) noexcept {
 
 namespace {
 
-static_assert(kDriveCount == kNumCables, "one drive per cable");
-
-std::array<WinchDrive, kNumCables> make_drives(const CanConfig& c) {
-  auto d = [&c](int i) {
-    const DriveConfig& dc = c.drives[static_cast<std::size_t>(i)];
-    return WinchDrive(dc.node_id, dc.bus);
-  };
-  return {d(0), d(1), d(2), d(3)};
-}
-
 PretensionSettings pretension_settings(const FirmwareSettings& s) {
   return {s.pretension_s, s.home_residual_tolerance_m, s.direction_step_N, s.direction_step_s,
           s.direction_min_shortening_m};
@@ -54,35 +41,19 @@ Firmware::Firmware(const FirmwareConfig& config, std::span<CanBus* const> buses,
                    const FirmwareSettings& settings)
     : config_(config),
       settings_(settings),
-      buses_(buses.begin(), buses.end()),
-      drives_(make_drives(config.can)),
+      io_(config.can, buses, 1.0 / settings.rate_hz, config.safety.encoder_bridge_cycles,
+          settings.compensate_sample_age, counters_),
       trajectory_(trajectory),
       controller_(make_controller(settings.controller, config_.model, config_.gains)),
       cycle_(config_.model, *controller_, settings.cycle),
-      rx_buffer_(64),
-      bus_readings_(buses.size()),
       dt_s_(1.0 / settings.rate_hz),
       monitor_(config_, dt_s_, settings.home_residual_tolerance_m, buses.size()),
       pretension_(pretension_settings(settings), cycle_.holding_tensions(config_.model.p_WHome).tension_N),
       stops_(trajectory, settings.stop_min_s, landing_pose_m(config_), config_.safety.landing_speed_mps) {
-  for (const DriveConfig& d : config.can.drives) {
-    if (d.bus >= buses_.size() || buses_[d.bus] == nullptr) {
-      throw std::invalid_argument("Firmware: can.drives: a drive is on bus " + std::to_string(d.bus) + ", but only " +
-                                  std::to_string(buses_.size()) + " bus(es) are connected");
-    }
-  }
-  distinct_bus_.assign(buses_.size(), true);
-  for (std::size_t b = 0; b < buses_.size(); ++b)
-    for (std::size_t a = 0; a < b; ++a)
-      if (buses_[a] == buses_[b]) distinct_bus_[b] = false;
   last_good_p_WG_m_ = config.model.p_WHome;
 }
 
-// ------------------------------------------------------------- drive I/O
-
-void Firmware::send(std::size_t bus, const CanFrame& f) noexcept {
-  if (buses_[bus]->send(f) != SendResult::kQueued) ++counters_.send_failures;
-}
+// ------------------------------------------------------------- commands
 
 bool Firmware::all_braked() const noexcept {
   for (const WinchParams& w : config_.model.winch)
@@ -92,72 +63,13 @@ bool Firmware::all_braked() const noexcept {
 
 void Firmware::send_torques(const Vec4& torque_Nm) noexcept {
   telemetry_.torque_cmd_Nm = torque_Nm;
-  for (int i = 0; i < kNumCables; ++i) {
-    const WinchDrive& d = drives_[static_cast<std::size_t>(i)];
-    send(d.bus(), d.torque_frame(torque_Nm(i)));
-  }
+  io_.send_torques(torque_Nm);
   telemetry_.rx_to_tx_us = 1e-3 * static_cast<double>(monotonic_now_ns() - rx_done_ns_);
 }
 
 void Firmware::open_loop(const Vec4& tension_N) noexcept {
   telemetry_.cycle.tension_cmd_N = tension_N.cwiseMax(0.0);  // the log shows what is commanded
   send_torques(motor_torques_for_tensions_Nm(config_.model, telemetry_.cycle.tension_cmd_N));
-}
-
-EncoderSample Firmware::encoders(std::int64_t now_ns) noexcept {
-  // The freshest sample's age travels with the sample to the cycle's
-  // prediction (EncoderSample::age_s); a drive whose estimate is older
-  // (missing, being bridged) is first brought to the freshest one's time
-  // with its velocity.
-  std::int64_t newest_ns = drives_[0].status().last_encoder_ns;
-  for (const WinchDrive& d : drives_) newest_ns = std::max(newest_ns, d.status().last_encoder_ns);
-  EncoderSample s;
-  double age_sum_s = 0.0;
-  estimate_missing_ = false;
-  for (int i = 0; i < kNumCables; ++i) {
-    const DriveStatus& st = drives_[static_cast<std::size_t>(i)].status();
-    // Behind by more than half an encoder period: its estimate is missing.
-    const double behind_s = 1e-9 * static_cast<double>(newest_ns - st.last_encoder_ns);
-    // Behind by a whole period and an encoder period: it missed a period's
-    // estimates, its length is a prediction (check_control).
-    if (behind_s > dt_s_ + config_.can.encoder_period_s) estimate_missing_ = true;
-    const bool bridged = settings_.compensate_sample_age && behind_s > 0.5 * config_.can.encoder_period_s;
-    s.motor_turns(i) = st.motor_turns + (bridged ? behind_s * st.motor_turns_per_s : 0.0);
-    s.motor_turns_per_s(i) = st.motor_turns_per_s;
-    age_sum_s += 1e-9 * static_cast<double>(now_ns - (bridged ? newest_ns : st.last_encoder_ns));
-  }
-  if (settings_.compensate_sample_age) {
-    const double bridge_s = (config_.safety.encoder_bridge_cycles + 1) * dt_s_;
-    s.age_s = std::clamp(age_sum_s / kNumCables, 0.0, bridge_s);
-  }
-  return s;
-}
-
-void Firmware::receive_all() noexcept {
-  for (std::size_t b = 0; b < buses_.size(); ++b) {
-    if (!distinct_bus_[b]) continue;  // drained through its first config bus
-    for (;;) {
-      const std::size_t n = buses_[b]->drain(rx_buffer_);
-      for (std::size_t k = 0; k < n; ++k) {
-        ++counters_.frames_rx;
-        const odrive::Decoded d = odrive::decode_any(rx_buffer_[k].frame);
-        bool claimed = false;
-        for (std::size_t bb = 0; bb < buses_.size() && !claimed; ++bb) {
-          if (buses_[bb] != buses_[b]) continue;
-          for (WinchDrive& drive : drives_) {
-            const std::uint64_t rejected_before = drive.status().frames_rejected;
-            if (drive.handle(bb, d, rx_buffer_[k].rx_time_ns)) {
-              claimed = true;
-              if (drive.status().frames_rejected != rejected_before) ++counters_.frames_rejected;
-              break;
-            }
-          }
-        }
-        if (!claimed) ++counters_.frames_unclaimed;
-      }
-      if (n < rx_buffer_.size()) break;
-    }
-  }
 }
 
 // ----------------------------------------------------- faults, reactions
@@ -170,13 +82,9 @@ bool Firmware::raised(const FaultVerdict& v, std::int64_t now_ns) noexcept {
 
 // The buses, then the drives (ARMING to LANDING, first in the period).
 bool Firmware::drives_and_buses_ok(std::int64_t now_ns) noexcept {
-  for (std::size_t b = 0; b < buses_.size(); ++b) {
-    bus_readings_[b] = distinct_bus_[b] ? BusReading{true, buses_[b]->state(), buses_[b]->counters().rx_overflow}
-                                        : BusReading{false, BusState::kErrorActive, 0};
-  }
-  if (raised(monitor_.check_buses(bus_readings_, now_ns), now_ns)) return false;
+  if (raised(monitor_.check_buses(io_.read_buses(), now_ns), now_ns)) return false;
   const bool armed = state_ != FirmwareState::kBoot && state_ != FirmwareState::kArming;
-  return !raised(monitor_.check_drives(drives_, armed, now_ns), now_ns);
+  return !raised(monitor_.check_drives(io_.drives(), armed, now_ns), now_ns);
 }
 
 // --------------------------------------------------------- the states
@@ -189,10 +97,10 @@ void Firmware::enter(FirmwareState s, std::int64_t now_ns) noexcept {
       // The closed-loop request follows in later periods: on the bus, lower
       // ids win arbitration, so Set_Axis_State (0x07) sent now would overtake
       // Set_Controller_Mode (0x0B) and the drive would refuse closed loop.
-      for (const WinchDrive& d : drives_) {
-        send(d.bus(), d.clear_errors_frame());
-        send(d.bus(), d.torque_mode_frame());
-        send(d.bus(), d.torque_frame(0.0));
+      for (const WinchDrive& d : io_.drives()) {
+        io_.send(d.bus(), d.clear_errors_frame());
+        io_.send(d.bus(), d.torque_mode_frame());
+        io_.send(d.bus(), d.torque_frame(0.0));
       }
       closed_loop_requests_ = 0;
       arming_errors_cleared_ = false;
@@ -207,7 +115,7 @@ void Firmware::enter(FirmwareState s, std::int64_t now_ns) noexcept {
 // The end of a run: idle (after a landing or a set-down) or Estop (a fault
 // without trustworthy feedback, or before anything was lifted).
 void Firmware::finish(FirmwareState final_state, bool estop, std::int64_t now_ns) noexcept {
-  for (const WinchDrive& d : drives_) send(d.bus(), estop ? d.estop_frame() : d.idle_frame());
+  for (const WinchDrive& d : io_.drives()) io_.send(d.bus(), estop ? d.estop_frame() : d.idle_frame());
   telemetry_.cycle.tension_cmd_N.setZero();  // disarmed: the drives apply nothing
   telemetry_.torque_cmd_Nm.setZero();
   if (fault_ != FirmwareFault::kNone) fault_time_s_ = 1e-9 * static_cast<double>(now_ns - fault_ns_);
@@ -272,21 +180,17 @@ void Firmware::plan_stop(double decel_mps2) noexcept {
 }
 
 void Firmware::on_boot(std::int64_t now_ns, double in_state_s) noexcept {
-  bool all = true;
-  for (const WinchDrive& d : drives_) all = all && d.status().heartbeat_seen && d.status().encoder_seen;
-  if (all) {
+  const int missing =
+      io_.first_drive_not([](const WinchDrive& d) { return d.status().heartbeat_seen && d.status().encoder_seen; });
+  if (missing == kNumCables) {
     // The grab is at the configured home at power-up (docs/firmware.md).
-    cycle_.home(encoders(now_ns), config_.model.p_WHome);
+    cycle_.home(io_.read_encoders(now_ns).sample, config_.model.p_WHome);
     if (stop_requested_) {
       finish(FirmwareState::kStopped, false, now_ns);
     } else {
       enter(FirmwareState::kArming, now_ns);
     }
   } else if (in_state_s > settings_.boot_timeout_s) {
-    int missing = 0;
-    while (missing < kNumCables && drives_[static_cast<std::size_t>(missing)].status().heartbeat_seen &&
-           drives_[static_cast<std::size_t>(missing)].status().encoder_seen)
-      ++missing;
     fail(FirmwareFault::kBootTimeout, missing, 0, now_ns);
   }
 }
@@ -303,15 +207,15 @@ void Firmware::request_closed_loop(double in_state_s) noexcept {
   const double next_request_s = 0.02 + 0.2 * closed_loop_requests_;
   if (closed_loop_requests_ > 0 && !arming_errors_cleared_ && in_state_s >= next_request_s - 0.02) {
     arming_errors_cleared_ = true;
-    for (const WinchDrive& d : drives_)
+    for (const WinchDrive& d : io_.drives())
       if (!d.closed_loop() &&
           d.status().axis_error == static_cast<std::uint32_t>(odrive::ODriveError::kWatchdogTimerExpired))
-        send(d.bus(), d.clear_errors_frame());
+        io_.send(d.bus(), d.clear_errors_frame());
   } else if (in_state_s >= next_request_s) {
     ++closed_loop_requests_;
     arming_errors_cleared_ = false;
-    for (const WinchDrive& d : drives_)
-      if (!d.closed_loop()) send(d.bus(), d.closed_loop_frame());
+    for (const WinchDrive& d : io_.drives())
+      if (!d.closed_loop()) io_.send(d.bus(), d.closed_loop_frame());
   }
 }
 
@@ -319,23 +223,20 @@ void Firmware::on_arming(std::int64_t now_ns, double in_state_s) noexcept {
   if (!drives_and_buses_ok(now_ns)) return;
   send_torques(Vec4::Zero());  // keeps the drives' watchdogs fed
   request_closed_loop(in_state_s);
-  bool all = true;
-  for (const WinchDrive& d : drives_) all = all && d.closed_loop();
+  const int first = io_.first_drive_not([](const WinchDrive& d) { return d.closed_loop(); });
   if (stop_requested_) {
     finish(FirmwareState::kStopped, false, now_ns);
-  } else if (all) {
+  } else if (first == kNumCables) {
     enter(FirmwareState::kPretension, now_ns);
   } else if (in_state_s > settings_.arming_timeout_s) {
-    int first = 0;
-    while (first < kNumCables && drives_[static_cast<std::size_t>(first)].closed_loop()) ++first;
-    const std::uint32_t bits = first < kNumCables ? drives_[static_cast<std::size_t>(first)].status().axis_error : 0;
+    const std::uint32_t bits = io_.drives()[static_cast<std::size_t>(first)].status().axis_error;
     fail(FirmwareFault::kArmingTimeout, first, bits, now_ns);
   }
 }
 
 void Firmware::on_pretension(std::int64_t now_ns) noexcept {
   if (!drives_and_buses_ok(now_ns)) return;
-  cycle_.read(encoders(now_ns));
+  cycle_.read(io_.read_encoders(now_ns).sample);
   const CycleTelemetry& est = cycle_.estimate(dt_s_);
   telemetry_.cycle = est;
   if (stop_requested_) {
@@ -371,7 +272,8 @@ void Firmware::on_control(std::int64_t now_ns, double in_state_s) noexcept {
 // One period of the law on the state's reference; false when the monitor
 // raised a fault (this period's reaction is then already sent).
 bool Firmware::fly_control(std::int64_t now_ns, double in_state_s) noexcept {
-  cycle_.read(encoders(now_ns));
+  const EncoderReading encoders = io_.read_encoders(now_ns);
+  cycle_.read(encoders.sample);
   TrajectorySample ref;
   telemetry_.tracking_t_s = seconds_between(tracking_start_ns_, now_ns);
   switch (state_) {
@@ -384,7 +286,7 @@ bool Firmware::fly_control(std::int64_t now_ns, double in_state_s) noexcept {
   const MotionRules rules = state_ == FirmwareState::kTracking  ? MotionRules::kTracking
                             : state_ == FirmwareState::kHolding ? MotionRules::kStopping
                                                                 : MotionRules::kReacting;
-  if (raised(monitor_.check_control(telemetry_.cycle, f, estimate_missing_, rules), now_ns)) {
+  if (raised(monitor_.check_control(telemetry_.cycle, f, encoders.estimate_missing, rules), now_ns)) {
     // FAULT_HOLD: this period's law output is still good; FAULT_OPEN_LOOP:
     // the last good tensions; FAULT: the drives were just disarmed.
     if (state_ == FirmwareState::kFaultHold) send_torques(cycle_.motor_torque_Nm());
@@ -457,7 +359,7 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
   telemetry_.overran = overran;
   telemetry_.rx_to_tx_us = -1.0;
   const std::uint64_t send_failures_before = counters_.send_failures;
-  receive_all();
+  io_.receive_all();
   rx_done_ns_ = monotonic_now_ns();
   (void)raised(monitor_.check_overruns(overran), now_ns);  // fail() ignores it once the run is over
 

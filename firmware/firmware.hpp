@@ -46,6 +46,7 @@
 #include "control/controller.hpp"
 #include "control/cycle.hpp"
 #include "control/trajectory.hpp"
+#include "firmware/drive_io.hpp"
 #include "firmware/firmware_config.hpp"
 #include "firmware/firmware_fault.hpp"
 #include "firmware/pretension_check.hpp"
@@ -113,11 +114,9 @@ struct FirmwareTelemetry {
   double rx_to_tx_us = -1.0;
 };
 
-struct FirmwareCounters {
-  std::uint64_t frames_rx = 0;
-  std::uint64_t frames_unclaimed = 0;  // not for any of our drives (other nodes, unknown ids)
-  std::uint64_t frames_rejected = 0;   // for our drives but malformed / non-finite
-  std::uint64_t send_failures = 0;
+// frames_rx, frames_unclaimed, frames_rejected, send_failures: FrameCounters
+// (firmware/drive_io.hpp).
+struct FirmwareCounters : FrameCounters {
   std::uint64_t overruns = 0;
   std::uint64_t steps = 0;
 };
@@ -155,16 +154,13 @@ class Firmware {
   }
   [[nodiscard]] const FirmwareTelemetry& telemetry() const noexcept { return telemetry_; }
   [[nodiscard]] const FirmwareCounters& counters() const noexcept { return counters_; }
-  [[nodiscard]] const WinchDrive& drive(int i) const noexcept { return drives_[static_cast<std::size_t>(i)]; }
-  [[nodiscard]] std::size_t bus_count() const noexcept { return buses_.size(); }
+  [[nodiscard]] const WinchDrive& drive(int i) const noexcept { return io_.drives()[static_cast<std::size_t>(i)]; }
+  [[nodiscard]] std::size_t bus_count() const noexcept { return io_.bus_count(); }
 
  private:
-  // Drive I/O.
-  void receive_all() noexcept;
-  void send(std::size_t bus, const CanFrame& f) noexcept;
+  // Commands with their telemetry.
   void send_torques(const Vec4& torque_Nm) noexcept;
   void open_loop(const Vec4& tension_N) noexcept;
-  [[nodiscard]] EncoderSample encoders(std::int64_t now_ns) noexcept;
   [[nodiscard]] bool all_braked() const noexcept;
 
   // The state machine: one handler per state (step() dispatches).
@@ -188,16 +184,11 @@ class Firmware {
 
   const FirmwareConfig config_;
   FirmwareSettings settings_;
-  std::vector<CanBus*> buses_;
-  std::array<WinchDrive, kNumCables> drives_;
+  FirmwareCounters counters_{};  // before io_, which counts frames into it
+  DriveIo io_;
   const Trajectory& trajectory_;
   std::unique_ptr<Controller> controller_;
   ControlCycle cycle_;
-  std::vector<TimedFrame> rx_buffer_;
-  // Several config buses may share one CanBus: distinct_bus_[b] is true for
-  // the first config bus on its CanBus (drained and checked once).
-  std::vector<bool> distinct_bus_;
-  std::vector<BusReading> bus_readings_;  // this period's, for the monitor
   double dt_s_;
   SafetyMonitor monitor_;
   PretensionCheck pretension_;
@@ -217,15 +208,13 @@ class Firmware {
   Vec4 ramp_from_N_ = Vec4::Zero();          // SET_DOWN / unload: tensions at the start of the ramp
   bool unloading_ = false;
   std::int64_t unload_since_ns_ = 0;
-  bool estimate_missing_ = false;  // a drive's estimate is being bridged (encoders())
   bool stop_requested_ = false;
   bool started_ = false;
   std::int64_t t0_ns_ = 0, state_since_ns_ = 0, tracking_start_ns_ = 0;
   int closed_loop_requests_ = 0;
   bool arming_errors_cleared_ = false;  // Clear_Errors sent for the next closed-loop request
-  std::int64_t rx_done_ns_ = 0;         // real monotonic time at the end of receive_all()
+  std::int64_t rx_done_ns_ = 0;         // real monotonic time at the end of the period's receive
   FirmwareTelemetry telemetry_{};
-  FirmwareCounters counters_{};
 };
 
 }  // namespace cdpr
