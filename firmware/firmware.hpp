@@ -184,12 +184,12 @@ class Firmware {
 
   const FirmwareConfig config_;
   FirmwareSettings settings_;
+  double dt_s_;
   FirmwareCounters counters_{};  // before io_, which counts frames into it
   DriveIo io_;
   const Trajectory& trajectory_;
   std::unique_ptr<Controller> controller_;
   ControlCycle cycle_;
-  double dt_s_;
   SafetyMonitor monitor_;
   PretensionCheck pretension_;
   // HOLDING's and FAULT_HOLD's reference (along the path from TRACKING,
