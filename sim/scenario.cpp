@@ -4,10 +4,6 @@
 
 namespace cdpr {
 
-std::vector<std::string> scenario_names() {
-  return {"paper", "paper-smooth", "payload", "hold", "tune-lissajous", "tune-steps", "tune-recovery"};
-}
-
 const Trajectory* make_paper_smooth_trajectory(const Vec3& home_m, double move_s,
                                                std::vector<std::shared_ptr<const Trajectory>>& storage) {
   // The paper's sinusoid, shifted so that its own time 1 s (x=3, y=2, z=1.5,
@@ -37,100 +33,144 @@ Scenario waypoint_scenario(std::shared_ptr<const WaypointTrajectory> wp) {
   return sc;
 }
 
+namespace {
+
+void paper_scenario(Scenario& sc, const RigModel& /*model*/) {
+  // The paper's Section 4 exactly: grab at rest at the origin, reference
+  // starting at (1,1,1) m moving at (pi, pi/2, pi/4) m/s, d = 0.25 sin t.
+  auto s = std::make_shared<SinusoidTrajectory>(SinusoidTrajectory::paper());
+  sc.p_WG_start_m = Vec3::Zero();
+  sc.disturbance = DisturbanceParams::paper();
+  sc.trajectory = s.get();
+  sc.storage.push_back(s);
+}
+
+void paper_smooth_scenario(Scenario& sc, const RigModel& model) {
+  // Rig-safe variant: start at rest at home, quintic into the sinusoid.
+  sc.p_WG_start_m = model.p_WHome;
+  sc.disturbance = DisturbanceParams::paper();
+  sc.trajectory = make_paper_smooth_trajectory(model.p_WHome, 3.0, sc.storage);
+}
+
+void payload_scenario(Scenario& sc, const RigModel& model) {
+  // The grab's real job: paper-smooth, picking up a load of half its own
+  // mass at t = 8 s that the model does not know about (a mass step, a
+  // non-zero-mean disturbance).
+  paper_smooth_scenario(sc, model);
+  sc.disturbance.added_mass_kg = 0.5 * model.mass_kg;
+  sc.disturbance.pickup_time_s = 8.0;
+}
+
+void hold_scenario(Scenario& sc, const RigModel& model) {
+  // Pretension and hold home: what commissioning runs first.
+  TrajectorySample at_home;  // zero velocity and acceleration
+  at_home.p_WD_m = model.p_WHome;
+  auto q = std::make_shared<QuinticTrajectory>(0.0, 1.0, at_home, at_home);
+  sc.p_WG_start_m = model.p_WHome;
+  sc.duration_s = 10.0;
+  sc.settle_s = 1.0;
+  sc.trajectory = q.get();
+  sc.storage.push_back(q);
+}
+
+void tune_lissajous_scenario(Scenario& sc, const RigModel& model) {
+  // Tuning only (never reported): a different Lissajous figure with a
+  // different disturbance, so gains are not fitted to the reported runs.
+  TrajectorySample start;
+  start.p_WD_m = model.p_WHome;
+  auto sinus = std::make_shared<SinusoidTrajectory>(Vec3(0.0, 0.0, 1.5), Vec3(1.5, 0.8, 0.4), Vec3(1.1, 1.7, 0.9),
+                                                    Vec3(0.0, 0.3, -0.6), 0.0);
+  auto move = std::make_shared<QuinticTrajectory>(0.0, 2.0, start, sinus->sample(2.0));
+  auto whole = std::make_shared<PiecewiseTrajectory>(
+      std::vector<PiecewiseTrajectory::Segment>{{0.0, move.get()}, {2.0, sinus.get()}});
+  sc.storage = {sinus, move, whole};
+  sc.trajectory = whole.get();
+  sc.p_WG_start_m = model.p_WHome;
+  sc.duration_s = 12.0;
+  sc.settle_s = 3.0;
+  sc.disturbance.sinus_amplitude_N = Vec3(0.3, 0.2, 0.35);
+  sc.disturbance.sinus_omega_rad_s = 1.7;
+  sc.disturbance.sinus_phase_rad = 0.4;
+  sc.disturbance.constant_N = Vec3(0.1, -0.1, -0.2);
+  sc.disturbance.noise_std_N = 0.05;
+  sc.disturbance.noise_hold_s = 0.01;
+  sc.disturbance.noise_seed = 7;
+}
+
+void tune_recovery_scenario(Scenario& sc, const RigModel& /*model*/) {
+  // Tuning only: like the paper's start (at rest, far from a moving
+  // reference, saturating the cables) but another place, path and disturbance.
+  auto sinus = std::make_shared<SinusoidTrajectory>(Vec3(0.5, 0.0, 1.6), Vec3(1.5, 0.8, 0.4), Vec3(1.2, 1.9, 0.8),
+                                                    Vec3(0.0, 1.0, 0.5), 0.0);
+  sc.storage = {sinus};
+  sc.trajectory = sinus.get();
+  sc.p_WG_start_m = Vec3(-1.0, -0.8, 0.4);
+  sc.duration_s = 12.0;
+  sc.settle_s = 5.0;
+  sc.disturbance.sinus_amplitude_N = Vec3(0.3, -0.25, 0.2);
+  sc.disturbance.sinus_omega_rad_s = 0.7;
+  sc.disturbance.constant_N = Vec3(-0.1, 0.05, 0.1);
+}
+
+void tune_steps_scenario(Scenario& sc, const RigModel& model) {
+  // Tuning only: rest-to-rest moves between three points, a payload step.
+  TrajectorySample a, b, c;
+  a.p_WD_m = model.p_WHome;
+  b.p_WD_m = model.p_WHome + Vec3(1.5, 0.8, 0.5);
+  c.p_WD_m = model.p_WHome + Vec3(-1.2, -0.6, 0.8);
+  auto m1 = std::make_shared<QuinticTrajectory>(0.0, 2.0, a, b);
+  auto m2 = std::make_shared<QuinticTrajectory>(4.0, 2.5, b, c);
+  auto m3 = std::make_shared<QuinticTrajectory>(8.0, 2.0, c, a);
+  auto whole = std::make_shared<PiecewiseTrajectory>(
+      std::vector<PiecewiseTrajectory::Segment>{{0.0, m1.get()}, {4.0, m2.get()}, {8.0, m3.get()}});
+  sc.storage = {m1, m2, m3, whole};
+  sc.trajectory = whole.get();
+  sc.p_WG_start_m = model.p_WHome;
+  sc.duration_s = 12.0;
+  sc.settle_s = 0.0;
+  sc.disturbance.added_mass_kg = 0.3 * model.mass_kg;
+  sc.disturbance.pickup_time_s = 5.0;
+  sc.disturbance.noise_std_N = 0.05;
+  sc.disturbance.noise_hold_s = 0.01;
+  sc.disturbance.noise_seed = 11;
+}
+
+struct NamedScenario {
+  const char* name;
+  void (*make)(Scenario&, const RigModel&);
+};
+
+// Every scenario by name, in the order scenario_names() lists them.
+constexpr NamedScenario kScenarios[] = {
+    {"paper", &paper_scenario},
+    {"paper-smooth", &paper_smooth_scenario},
+    {"payload", &payload_scenario},
+    {"hold", &hold_scenario},
+    {"tune-lissajous", &tune_lissajous_scenario},
+    {"tune-steps", &tune_steps_scenario},
+    {"tune-recovery", &tune_recovery_scenario},
+};
+
+}  // namespace
+
+std::vector<std::string> scenario_names() {
+  std::vector<std::string> names;
+  for (const NamedScenario& s : kScenarios) names.emplace_back(s.name);
+  return names;
+}
+
 Scenario make_scenario(const std::string& name, const RigModel& model) {
   Scenario sc;
   sc.name = name;
-  if (name == "paper") {
-    // The paper's Section 4 exactly: grab at rest at the origin, reference
-    // starting at (1,1,1) m moving at (pi, pi/2, pi/4) m/s, d = 0.25 sin t.
-    auto s = std::make_shared<SinusoidTrajectory>(SinusoidTrajectory::paper());
-    sc.p_WG_start_m = Vec3::Zero();
-    sc.disturbance = DisturbanceParams::paper();
-    sc.trajectory = s.get();
-    sc.storage.push_back(s);
-  } else if (name == "paper-smooth" || name == "payload") {
-    // Rig-safe variant: start at rest at home, quintic into the sinusoid.
-    sc.p_WG_start_m = model.p_WHome;
-    sc.disturbance = DisturbanceParams::paper();
-    sc.trajectory = make_paper_smooth_trajectory(model.p_WHome, 3.0, sc.storage);
-    if (name == "payload") {
-      // The grab's real job: it picks up a load of half its own mass at t = 8 s
-      // that the model does not know about (a mass step, non-zero-mean disturbance).
-      sc.disturbance.added_mass_kg = 0.5 * model.mass_kg;
-      sc.disturbance.pickup_time_s = 8.0;
+  for (const NamedScenario& s : kScenarios) {
+    if (name == s.name) {
+      s.make(sc, model);
+      return sc;
     }
-  } else if (name == "hold") {
-    // Pretension and hold home: what commissioning runs first.
-    TrajectorySample at_home;  // zero velocity and acceleration
-    at_home.p_WD_m = model.p_WHome;
-    auto q = std::make_shared<QuinticTrajectory>(0.0, 1.0, at_home, at_home);
-    sc.p_WG_start_m = model.p_WHome;
-    sc.duration_s = 10.0;
-    sc.settle_s = 1.0;
-    sc.trajectory = q.get();
-    sc.storage.push_back(q);
-  } else if (name == "tune-lissajous") {
-    // Tuning only (never reported): a different Lissajous figure with a
-    // different disturbance, so gains are not fitted to the reported runs.
-    TrajectorySample start;
-    start.p_WD_m = model.p_WHome;
-    auto sinus = std::make_shared<SinusoidTrajectory>(Vec3(0.0, 0.0, 1.5), Vec3(1.5, 0.8, 0.4), Vec3(1.1, 1.7, 0.9),
-                                                      Vec3(0.0, 0.3, -0.6), 0.0);
-    auto move = std::make_shared<QuinticTrajectory>(0.0, 2.0, start, sinus->sample(2.0));
-    auto whole = std::make_shared<PiecewiseTrajectory>(
-        std::vector<PiecewiseTrajectory::Segment>{{0.0, move.get()}, {2.0, sinus.get()}});
-    sc.storage = {sinus, move, whole};
-    sc.trajectory = whole.get();
-    sc.p_WG_start_m = model.p_WHome;
-    sc.duration_s = 12.0;
-    sc.settle_s = 3.0;
-    sc.disturbance.sinus_amplitude_N = Vec3(0.3, 0.2, 0.35);
-    sc.disturbance.sinus_omega_rad_s = 1.7;
-    sc.disturbance.sinus_phase_rad = 0.4;
-    sc.disturbance.constant_N = Vec3(0.1, -0.1, -0.2);
-    sc.disturbance.noise_std_N = 0.05;
-    sc.disturbance.noise_hold_s = 0.01;
-    sc.disturbance.noise_seed = 7;
-  } else if (name == "tune-recovery") {
-    // Tuning only: like the paper's start (at rest, far from a moving
-    // reference, saturating the cables) but another place, path and disturbance.
-    auto sinus = std::make_shared<SinusoidTrajectory>(Vec3(0.5, 0.0, 1.6), Vec3(1.5, 0.8, 0.4), Vec3(1.2, 1.9, 0.8),
-                                                      Vec3(0.0, 1.0, 0.5), 0.0);
-    sc.storage = {sinus};
-    sc.trajectory = sinus.get();
-    sc.p_WG_start_m = Vec3(-1.0, -0.8, 0.4);
-    sc.duration_s = 12.0;
-    sc.settle_s = 5.0;
-    sc.disturbance.sinus_amplitude_N = Vec3(0.3, -0.25, 0.2);
-    sc.disturbance.sinus_omega_rad_s = 0.7;
-    sc.disturbance.constant_N = Vec3(-0.1, 0.05, 0.1);
-  } else if (name == "tune-steps") {
-    // Tuning only: rest-to-rest moves between three points, a payload step.
-    TrajectorySample a, b, c;
-    a.p_WD_m = model.p_WHome;
-    b.p_WD_m = model.p_WHome + Vec3(1.5, 0.8, 0.5);
-    c.p_WD_m = model.p_WHome + Vec3(-1.2, -0.6, 0.8);
-    auto m1 = std::make_shared<QuinticTrajectory>(0.0, 2.0, a, b);
-    auto m2 = std::make_shared<QuinticTrajectory>(4.0, 2.5, b, c);
-    auto m3 = std::make_shared<QuinticTrajectory>(8.0, 2.0, c, a);
-    auto whole = std::make_shared<PiecewiseTrajectory>(
-        std::vector<PiecewiseTrajectory::Segment>{{0.0, m1.get()}, {4.0, m2.get()}, {8.0, m3.get()}});
-    sc.storage = {m1, m2, m3, whole};
-    sc.trajectory = whole.get();
-    sc.p_WG_start_m = model.p_WHome;
-    sc.duration_s = 12.0;
-    sc.settle_s = 0.0;
-    sc.disturbance.added_mass_kg = 0.3 * model.mass_kg;
-    sc.disturbance.pickup_time_s = 5.0;
-    sc.disturbance.noise_std_N = 0.05;
-    sc.disturbance.noise_hold_s = 0.01;
-    sc.disturbance.noise_seed = 11;
-  } else {
-    std::string known;
-    for (const auto& n : scenario_names()) known += (known.empty() ? "" : ", ") + n;
-    throw std::invalid_argument("unknown scenario '" + name + "' (known: " + known + ")");
   }
-  return sc;
+  std::string known;
+  for (const auto& n : scenario_names()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown scenario '" + name + "' (known: " + known + ")");
 }
 
 }  // namespace cdpr
