@@ -24,22 +24,25 @@ nlohmann::json stats_json(const LatencyStats& s) {
   return {{"p50", s.p50}, {"p99", s.p99}, {"max", s.max}, {"samples", s.samples}};
 }
 
-nlohmann::json log_json(const std::string& path, const TelemetryLogStats& s) {
+namespace {
+
+// A telemetry log's or a candump recording's figures; `unit`: what it writes
+// (rows, frames), part of every key.
+nlohmann::json written_json(const std::string& path, const TelemetryLogStats& s, const std::string& unit) {
   return {{"path", path},
-          {"rows_written", s.rows_written},
-          {"rows_dropped", s.rows_dropped},
+          {unit + "_written", s.rows_written},
+          {unit + "_dropped", s.rows_dropped},
           {"write_failed", s.write_failed},
-          {"ring_rows", s.ring_rows},
-          {"ring_max_fill_rows", s.ring_max_fill}};
+          {"ring_" + unit, s.ring_rows},
+          {"ring_max_fill_" + unit, s.ring_max_fill}};
 }
 
+}  // namespace
+
+nlohmann::json log_json(const std::string& path, const TelemetryLogStats& s) { return written_json(path, s, "rows"); }
+
 nlohmann::json candump_json(const std::string& path, const TelemetryLogStats& s) {
-  return {{"path", path},
-          {"frames_written", s.rows_written},
-          {"frames_dropped", s.rows_dropped},
-          {"write_failed", s.write_failed},
-          {"ring_frames", s.ring_rows},
-          {"ring_max_fill_frames", s.ring_max_fill}};
+  return written_json(path, s, "frames");
 }
 
 void make_parent_dirs(const std::string& path) {
