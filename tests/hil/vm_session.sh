@@ -43,6 +43,29 @@ else
   gdir=$(cd "$(dirname "$gtest")" && pwd -P)
   [ "$gdir" = "$bin" ] || shares+=(--share "$gdir")
   runner=(tools/vcan-vm --timeout 600 --ifaces vcan0,vcan1,vcan2,vcan3 "${shares[@]}" --)
+  # The emulator is the rig's and the firmware's CPU: under TCG every guest
+  # wake-up is a host thread's. With the host busy (load average 7-10: other
+  # builds, or one CPU-bound process per core) the guest's 100 Hz loops woke
+  # p99 27-35 ms, max 45-120 ms late, and the firmware's and the drives' own
+  # fixed timeouts expired (BOOT's 3 s for the first heartbeat, the drives'
+  # 50 ms watchdog in config/paper.yaml), whatever the checks assert; nice -15
+  # or -20 did not help (p99 46 and 11 ms for a 10 ms sleep loop in the
+  # guest), SCHED_RR did (p99 3.7 ms, max 6.6 ms, as on a quiet host). So qemu
+  # runs SCHED_RR at the lowest real-time priority, as the firmware's loop
+  # takes SCHED_FIFO on a rig. The kernel's real-time throttling
+  # (sched_rt_runtime_us, 95 % by default) still leaves the host its share if
+  # the guest spins; the guest idles 60-75 % of a firmware run.
+  # CDPR_HIL_RT_PRIORITY (default 1; 0: normal scheduling); where not
+  # permitted, a warning and normal scheduling.
+  rt=${CDPR_HIL_RT_PRIORITY:-1}
+  if [ "$rt" != 0 ]; then
+    if chrt -r "$rt" true 2>/dev/null; then
+      runner=(chrt -r "$rt" "${runner[@]}")
+      where+=", qemu SCHED_RR $rt"
+    else
+      echo "hil session: warning: may not run qemu SCHED_RR $rt: on a busy host the guest will wake late"
+    fi
+  fi
 fi
 export CDPR_HIL_PAIRS
 echo "hil session: ${jobs:-all jobs} $where, interface pairs $CDPR_HIL_PAIRS; outputs in $out"
