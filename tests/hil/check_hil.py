@@ -14,9 +14,11 @@ skipped.
 two_process (unchanged from tests/hil/two_process_vcan.sh before the jobs
 shared a boot): winchctl arms the four drives, tracks paper-smooth and stops
 cleanly (exit 0, STOPPED, no fault); its log has every period; the true
-tracking error (truth log joined on CLOCK_MONOTONIC, tools/join_logs.py) is
-at most twice that of `winchctl --sim` at the same rate, per axis, RMS over
-trajectory time >= 4 s.
+tracking error (truth log joined on CLOCK_MONOTONIC, tools/join_logs.py),
+over trajectory time >= 4 s: on the rows no late period or rig step can have
+touched, RMS at most twice that of `winchctl --sim` at the same rate, per
+axis; on the others within what the measured lateness can add
+(check_tracking).
 
 fault_*: a fault injected by `winchsim serve --fault-...` while the firmware
 TRACKS (docs/safety.md). Asserted from winchctl's --metrics and --log and
@@ -24,12 +26,14 @@ serve's --truth-log:
   * the injection instant (rig time -> mono_s: the truth log's first row is
     the rig's first step) fell inside TRACKING;
   * the fault code, drive and detail documented for it;
-  * detection (the first fw.csv row with a fault, mono_s) within the stated
-    window after the injection (100 Hz under TCG: see BOUNDS);
+  * detection (the first fw.csv row with a fault, mono_s) within a window
+    after the injection derived from this run's logged periods and rig steps
+    (detection_window), printed;
   * the reaction for feedback that cannot be trusted on this rig: without
     brakes (config/paper.yaml) hold_open_loop_then_disarm: FAULT_OPEN_LOOP
     holding constant tensions that carry the grab's weight at its last
-    trusted position (not the last command) for open_loop_hold_s, then the
+    trusted position (not the last command) until the first period
+    open_loop_hold_s - dt / 2 after detection (on the log's clock), then the
     drives disarmed (tensions 0, final state FAULT); winchctl exits 1;
   * the grab's travel from detection to the disarm within the coasting bound
     |v| T + a T^2 / 2 + 5 cm (v the true velocity at detection, T the hold,
@@ -65,20 +69,23 @@ DRV_FAULT = 0x20  # odrive::ODriveError::kDrvFault, what --fault-error-axis repo
 # held weight does not carry it.
 DISTURBANCE_MAX_N = 0.25 * math.sqrt(3.0)
 
-# Detection windows after the injection, s, at 100 Hz under TCG (wake-ups up to
-# tens of ms late when the host is busy, tools/vcan-vm.md).
-BOUNDS = {
-    # (bridge + 1) periods without an estimate = 0.21 s; not before the
-    # bridge's 20 periods, and at most 9 periods late.
-    "fault_silent_node": (0.20, 0.30),
-    # the lengths miss a point for fk_residual_s (0.1 s), or a cable at its
-    # floor tension pays out while they do for slack_s (0.05 s), plus the first
-    # period that sees it; the in-process campaign's 0.3 s.
-    "fault_frozen_encoder": (0.0, 0.30),
-    # the next heartbeat (every 100 ms) carries the bits, plus a period and
-    # TCG lateness.
-    "fault_axis_error": (0.0, 0.20),
-}
+# Timing: under TCG the guest's loops wake late by what the host allows
+# (tools/vcan-vm.md), so no window below is a fixed figure. Each is derived
+# from the instants this run logged (fw.csv's mono_s: every firmware period's
+# wake-up; truth.csv's mono_s: every rig step) and printed beside the
+# measurement; on time (a period every 1 / RATE_HZ, a rig step every ms) each
+# is as tight as the fixed windows were, and each still fails on a detection
+# before the injection, too early, or later than the logged periods explain.
+STAMP_TOL_S = 0.002  # a received frame's kernel stamp, mapped from the realtime
+# clock onto CLOCK_MONOTONIC through a bracketed reading (hal/socketcan_bus.cpp),
+# and a period's drain: the same 2 ms as hil.candump_canplayer's matching.
+ENCODER_PERIOD_S = 0.001  # config/paper.yaml can.encoder_period_s; the rig's step
+ON_TIME_TOL_S = 0.005  # two_process: a firmware period or rig step later than
+# this past its nominal spacing is a timing excursion (the guest on a quiet
+# host: wake-ups p99 1-2 ms, max 5-10 ms; the 2 x --sim bound held there)
+RECOVERY_S = 0.5  # two_process: rows this long after an excursion are judged
+# by the excursion's own bound, not by --sim's (the loop's error after a
+# 50 ms stall is back within its usual band in well under 0.5 s)
 
 
 class Problems(list):
@@ -206,15 +213,100 @@ def check_two_process(out, bin_dir):
           f"z {sim['rms_z_mm']:.3f} mm")
     if hil:
         print(f"hil (two processes on vcan):     rms x {hil['rms_x_mm']:.3f} y {hil['rms_y_mm']:.3f} "
-              f"z {hil['rms_z_mm']:.3f} mm")
-        for a in "xyz":
-            p.check(hil[f"rms_{a}_mm"] <= 2.0 * sim[f"rms_{a}_mm"],
-                    f"rms {a} error {hil[f'rms_{a}_mm']:.3f} mm > 2 x {sim[f'rms_{a}_mm']:.3f} mm (winchctl --sim)")
+              f"z {hil['rms_z_mm']:.3f} mm (all rows, not judged: see below)")
+        check_tracking(p, d, rows, sim_rows)
     rt = fw["rx_to_tx_us"]
     print(f"receive-to-send latency (kernel vcan sockets): p50 {rt['p50']:.1f} p99 {rt['p99']:.1f} "
           f"max {rt['max']:.1f} us over {rt['samples']} periods; "
           f"wake-up latency p99 {fw['wakeup_latency_us']['p99']:.0f} us")
     finish(p, "hil.two_process_vcan")
+
+
+def gaps(t):
+    """[t[i] - t[i-1]] with 0 for the first instant."""
+    return [0.0] + [b - a for a, b in zip(t, t[1:])]
+
+
+def check_tracking(p, d, rows, sim_rows):
+    """The true tracking error against winchctl --sim's at the same rate
+    (docs/testing.md). --sim runs on a virtual clock: every period exactly on
+    time. Over vcan a late firmware period holds its torques longer and a late
+    rig step integrates them over a longer step, and how often that happens is
+    the host's doing, not the firmware's. So the rows split by what this run
+    logged: the firmware's period gaps (fw.csv mono_s) and the rig's step gaps
+    (truth.csv mono_s). A row is on time when no period or step in the
+    RECOVERY_S before it was more than ON_TIME_TOL_S late; those rows' RMS
+    error is at most twice --sim's over the same trajectory times, per axis
+    (the bound as it was, for the timing --sim has). Every other row is
+    within the error a held command can add over the excursion: at most
+    2 x --sim's largest error + a_max tau^2 (tau the longest excursion before
+    the row, a_max the reference's peak acceleration: a command meant for
+    +a_max held while -a_max is due). Both bounds and what they were derived
+    from are printed; with no excursion this is the old check."""
+    import join_logs
+    np = join_logs.np
+    dt = 1.0 / RATE_HZ
+    cols, states = join_logs.join(os.path.join(d, "fw.csv"), os.path.join(d, "truth.csv"))
+    mono_fw = np.array([float(r["mono_s"]) for r in rows])
+    truth_mono = np.array([float(r["mono_s"]) for r in read_csv(os.path.join(d, "truth.csv"))])
+    # Excursions: (instant, how late beyond the nominal spacing).
+    exc_fw = [(t, g - dt) for t, g in zip(mono_fw, gaps(list(mono_fw))) if g - dt > ON_TIME_TOL_S]
+    exc_rig = [(t, g - ENCODER_PERIOD_S) for t, g in zip(truth_mono, gaps(list(truth_mono)))
+               if g - ENCODER_PERIOD_S > ON_TIME_TOL_S]
+    exc = sorted(exc_fw + exc_rig)
+    sel = np.array([s == "TRACKING" for s in states]) & (cols["t_s"] >= SETTLE_S)
+    # join_logs.join keeps the firmware rows inside the truth log with a
+    # finite t_s, in order: rebuild their mono_s to place the excursions.
+    t_s_fw = np.array([float(r["t_s"]) for r in rows])
+    kept = np.isfinite(t_s_fw) & (mono_fw >= truth_mono.min()) & (mono_fw <= truth_mono.max())
+    m = mono_fw[kept]
+    ex_t = np.array([t for t, _ in exc]) if exc else np.array([])
+    ex_l = np.array([l for _, l in exc]) if exc else np.array([])
+    tau = np.zeros(len(m))
+    for i, t in enumerate(m):
+        w = (ex_t <= t) & (ex_t > t - RECOVERY_S)
+        tau[i] = ex_l[w].max() if w.any() else 0.0
+    on_time = sel & (tau == 0.0)
+    late = sel & (tau > 0.0)
+    sim_t = np.array([float(r["t_s"]) for r in sim_rows])
+    sim_ok = np.array([r["state"] == "TRACKING" for r in sim_rows]) & (sim_t >= SETTLE_S)
+    # The reference's peak acceleration, from --sim's log (a period exactly
+    # every dt there, so its second differences are clean).
+    a_max = 0.0
+    for a in "xyz":
+        ref = np.array([float(r[f"{a}d_m"]) for r in sim_rows])[sim_ok]
+        if len(ref) > 2:
+            a_max = max(a_max, float(np.max(np.abs(np.diff(ref, 2)))) / dt ** 2)
+    print(f"timing: {len(exc)} excursions over {ON_TIME_TOL_S * 1e3:.0f} ms ({len(exc_fw)} firmware periods, "
+          f"{len(exc_rig)} rig steps), longest {1e3 * max(ex_l, default=0.0):.1f} ms; of {int(sel.sum())} rows "
+          f"at t_s >= {SETTLE_S:g} s {int(on_time.sum())} on time, {int(late.sum())} within {RECOVERY_S:g} s after "
+          f"an excursion; reference peak acceleration {a_max:.2f} m/s^2")
+    if not p.check(sel.any(), f"no TRACKING rows at t_s >= {SETTLE_S} s"):
+        return
+    for a in "xyz":
+        e = 1e3 * (cols[f"{a}_m"] - cols[f"{a}d_m"])
+        es = 1e3 * np.array([float(r[f"{a}_m"]) - float(r[f"{a}d_m"]) for r in sim_rows])
+        if on_time.any():
+            # --sim over the same trajectory times: its rows nearest to them.
+            idx = np.searchsorted(sim_t, cols["t_s"][on_time]).clip(0, len(sim_t) - 1)
+            sim_rms = float(np.sqrt(np.mean(es[idx] ** 2)))
+            hil_rms = float(np.sqrt(np.mean(e[on_time] ** 2)))
+            print(f"  {a}: on time rms {hil_rms:.3f} mm, bound 2 x --sim's {sim_rms:.3f} mm over the same t_s = "
+                  f"{2 * sim_rms:.3f} mm")
+            p.check(hil_rms <= 2.0 * sim_rms,
+                    f"rms {a} error {hil_rms:.3f} mm over the {int(on_time.sum())} on-time rows > 2 x "
+                    f"{sim_rms:.3f} mm (winchctl --sim, same trajectory times)")
+        if late.any():
+            sim_max = float(np.max(np.abs(es[sim_ok])))
+            bound = 2.0 * sim_max + 1e3 * a_max * tau[late] ** 2
+            worst = int(np.argmax(np.abs(e[late]) - bound))
+            print(f"  {a}: after excursions max {np.max(np.abs(e[late])):.3f} mm; bound 2 x --sim's max "
+                  f"{sim_max:.3f} mm = {2 * sim_max:.3f} mm + a_max tau^2 "
+                  f"({1e3 * tau[late].max():.1f} ms at most: up to {bound.max():.3f} mm)")
+            p.check(np.abs(e[late][worst]) <= bound[worst],
+                    f"{a} error {np.abs(e[late][worst]):.3f} mm at t_s {cols['t_s'][late][worst]:.3f} s, more than "
+                    f"{bound[worst]:.3f} mm (2 x --sim's max {sim_max:.3f} mm + a_max tau^2, tau "
+                    f"{1e3 * tau[late][worst]:.1f} ms)")
 
 
 # --------------------------------------------------------------------- faults
@@ -233,6 +325,7 @@ def rig_config():
         "floor_z_m": float(sim["floor_z_m"]),
         "open_loop_hold_s": float(safety["open_loop_hold_s"]),
         "bridge_cycles": int(safety["encoder_bridge_cycles"]),
+        "heartbeat_period_s": float(cfg["can"]["heartbeat_period_s"]),
     }
 
 
@@ -243,6 +336,56 @@ def serve_flags(job_dir):
             args = line.split()[1:]
             return dict(zip(args[::2], args[1::2]))
     return {}
+
+
+def detection_window(job, cfg, mono, i_det, t_mono, inj, det_mono):
+    """(lo, hi, how) for the detection delay after the injection, s, derived
+    from the instants this run logged: the firmware's periods (mono, its
+    wake-ups, the `now` each period judges with) and the rig's steps (t_mono;
+    the injection takes effect at step inj, the first at rig time >= at_s).
+    On time these are the fixed windows' figures or tighter; a late period or
+    step widens them by exactly its lateness."""
+    dt = 1.0 / RATE_HZ
+    fw_gap = mono[i_det] - mono[i_det - 1] if i_det > 0 else dt  # the period that saw it, after the one before
+    rig_gap_inj = t_mono[inj] - t_mono[inj - 1] if inj > 0 else ENCODER_PERIOD_S
+    rig_gaps = [b - a for a, b in zip(t_mono[inj:], t_mono[inj + 1:]) if b <= det_mono]
+    rig_gap_max = max(rig_gaps, default=ENCODER_PERIOD_S)
+    fw_gaps = [b - a for a, b in zip(mono, mono[1:]) if a >= t_mono[inj] - dt and b <= det_mono]
+    fw_gap_max = max(fw_gaps, default=dt)
+    if job == "fault_silent_node":
+        # encoder_stale: the first period whose `now` is more than the bridge,
+        # (encoder_bridge_cycles + 1) periods, after the drive's last estimate
+        # (its kernel receive stamp). That estimate went out in the rig step
+        # before the injection's (at most rig_gap_inj before it). So the
+        # detection lies after bridge - rig_gap_inj, and no later than bridge
+        # plus the gap between the detecting period and the one before it
+        # (which still found the estimate within the bridge).
+        bridge = (cfg["bridge_cycles"] + 1) * dt
+        return (bridge - rig_gap_inj - STAMP_TOL_S, bridge + fw_gap + STAMP_TOL_S,
+                f"bridge {1e3 * bridge:.0f} ms, minus the rig step before the injection {1e3 * rig_gap_inj:.1f} ms, "
+                f"plus the detecting period's gap {1e3 * fw_gap:.1f} ms, +-{1e3 * STAMP_TOL_S:.0f} ms stamps")
+    if job == "fault_axis_error":
+        # drive_error: the rig sends the axis's next heartbeat at most a
+        # heartbeat period after the injection (it re-phases rather than fall
+        # behind), in its first step at or after that instant (at most the
+        # longest rig step gap later); the firmware reads it in its next period.
+        hb = cfg["heartbeat_period_s"]
+        return (0.0, hb + rig_gap_max + fw_gap + STAMP_TOL_S,
+                f"not before the injection; at most the heartbeat period {1e3 * hb:.0f} ms + the longest rig step "
+                f"{1e3 * rig_gap_max:.1f} ms + the detecting period's gap {1e3 * fw_gap:.1f} ms + "
+                f"{1e3 * STAMP_TOL_S:.0f} ms")
+    # frozen encoder: the in-process campaign's 0.30 s with every period on
+    # time (the lengths stop meeting for fk_residual_s, or a cable at its
+    # floor pays out for slack_s, plus the period that sees it). Over vcan two
+    # period-quantised instants (the rule first seeing it, its timer's end)
+    # can each be late by what the longest firmware gap exceeds dt, and a
+    # late rig step delays the frozen and the true lengths' parting by what it
+    # exceeds the encoder period.
+    extra = 2 * max(0.0, fw_gap_max - dt) + max(0.0, rig_gap_max - ENCODER_PERIOD_S)
+    return (0.0, 0.30 + extra,
+            f"not before the injection; at most the campaign's 300 ms + 2 x (longest firmware gap "
+            f"{1e3 * fw_gap_max:.1f} ms - {1e3 * dt:.0f} ms) + (longest rig step {1e3 * rig_gap_max:.1f} ms - "
+            f"{1e3 * ENCODER_PERIOD_S:.0f} ms)")
 
 
 def check_fault(out, job):
@@ -303,8 +446,10 @@ def check_fault(out, job):
         finish(p + ["no fault detected (the firmware log never shows one)"], job)
     det_mono = mono[i_det]
     detect_s = det_mono - inj_mono
-    lo, hi = BOUNDS[job]
-    p.check(lo <= detect_s <= hi, f"detected {detect_s:.3f} s after the injection, outside [{lo}, {hi}] s")
+    lo, hi, why = detection_window(job, cfg, mono, i_det, t_mono, inj, det_mono)
+    print(f"detection window, from this run's logged instants: [{1e3 * lo:.1f}, {1e3 * hi:.1f}] ms ({why})")
+    p.check(lo <= detect_s <= hi, f"detected {1e3 * detect_s:.1f} ms after the injection, outside "
+            f"[{1e3 * lo:.1f}, {1e3 * hi:.1f}] ms ({why})")
     p.check(i_det > 0 and rows[i_det - 1]["state"] == "TRACKING",
             f"the fault arose in {rows[i_det - 1]['state'] if i_det else 'BOOT'}, not TRACKING")
 
@@ -337,8 +482,26 @@ def check_fault(out, job):
             "after the fault the log is not FAULT_OPEN_LOOP rows then the FAULT row: "
             + ",".join(sorted(set(states))))
     dis_mono = mono[-1]  # the row whose period sent the Estops
-    p.check(hold_s - 0.5 * dt <= fw["fault_reaction_s"] <= hold_s + 0.05,
-            f"{fw['fault_reaction_s']:.3f} s from detection to disarm, expected open_loop_hold_s = {hold_s} s")
+    # The hold, by the firmware's rule on the log's own clock (mono_s is the
+    # `now` each period judges with): FAULT_OPEN_LOOP until the first period
+    # whose time since detection reaches open_loop_hold_s - dt / 2; that one
+    # disarms. So the disarm comes no earlier than the hold - dt / 2 and no
+    # later than that plus the last period's gap: the latency this run had
+    # then (the fixed +50 ms was TCG's on a quiet host). One period too many,
+    # or a hold timed on anything else, fails it at any latency.
+    since = [m - det_mono for m in mono[i_det:]]
+    due = hold_s - 0.5 * dt
+    last_gap = mono[-1] - mono[-2] if len(mono) > 1 else dt
+    print(f"hold: disarmed {1e3 * fw['fault_reaction_s']:.1f} ms after detection; by the rule in "
+          f"[{1e3 * due:.1f}, {1e3 * (due + last_gap):.1f}] ms (open_loop_hold_s {1e3 * hold_s:.0f} ms - dt / 2, "
+          f"plus the disarming period's gap {1e3 * last_gap:.1f} ms)")
+    p.check(since[-1] >= due - 1e-6 and all(t < due + 1e-6 for t in since[:-1]),
+            f"the disarm is not the first period {1e3 * due:.1f} ms after detection (the FAULT row at "
+            f"{1e3 * since[-1]:.1f} ms, the last FAULT_OPEN_LOOP row at "
+            f"{1e3 * since[-2] if len(since) > 1 else float('nan'):.1f} ms)")
+    p.check(due - 1e-6 <= fw["fault_reaction_s"] <= due + last_gap + 1e-6,
+            f"{fw['fault_reaction_s']:.3f} s from detection to disarm, expected open_loop_hold_s = {hold_s} s "
+            f"- dt / 2 plus at most the disarming period's gap ({1e3 * last_gap:.1f} ms)")
     p.check(abs((dis_mono - det_mono) - fw["fault_reaction_s"]) <= 1.5 * dt,
             f"the log's FAULT_OPEN_LOOP rows span {dis_mono - det_mono:.3f} s, the metrics "
             f"{fw['fault_reaction_s']:.3f} s: periods missing after the fault")
