@@ -13,7 +13,9 @@ Usage: winchctl_realtime_log.py WINCHCTL OUT_DIR MODE
   second-sigint   SIGINT while TRACKING, again once HOLDING shows in the log:
                   the run ends at once with exit 130, still every period logged
 
-Timing is not checked (the machine is shared): only that no row is dropped.
+Timing is not checked (the machine is shared): only that no row is dropped;
+the one count that depends on the loop's pace (the stalled writer's backlog)
+is derived from the rows this run logged during the stall, and printed.
 A fault the loop's timing alone can cause (overruns, a stale encoder or a lost
 drive when the process was descheduled for long) is reported and tolerated
 where the check is about the log; the state checks never depend on timing:
@@ -195,11 +197,14 @@ def mode_stalled_writer(winchctl, out):
     copy = f"{out}/log.csv"
     os.mkfifo(fifo)
     opened = threading.Event()
+    stall = {}  # CLOCK_MONOTONIC (time.monotonic, as the log's mono_s) instants of the stall
 
     def reader():  # the stalled disk: opens the FIFO, reads nothing for STALL_S, then everything
         with open(fifo, "rb") as src, open(copy, "wb") as dst:
             opened.set()
+            stall["from"] = time.monotonic()
             time.sleep(STALL_S)
+            stall["to"] = time.monotonic()
             while chunk := src.read(1 << 16):
                 dst.write(chunk)
 
@@ -215,11 +220,21 @@ def mode_stalled_writer(winchctl, out):
     check_end(code, m)
     col, rows = read_log(copy)
     check_log_against_metrics(col, rows, m)
-    # The writer really was held: at 1 kHz a 3 s stall is ~3000 rows (less
-    # the ~200 the pipe and stdio buffers take); 500 leaves room for a
-    # loop that skipped periods on a busy machine.
+    # The writer really was held. How many rows it had to hold is counted,
+    # not assumed from 1 kHz (a busy machine makes the loop skip periods):
+    # the rows the loop logged while the reader slept (their mono_s, the
+    # clock of time.monotonic), less what the pipe (64 KiB) and the writer's
+    # stdio buffer (64 KiB) take at this log's bytes per row. The ring's
+    # max_fill lies between half the true high-water mark and all of it
+    # (firmware/telemetry_log.hpp), so at least half of that, printed.
     fill = m["log"]["ring_max_fill_rows"]
-    check(fill >= 500, f"the ring held the stalled writer's backlog: max fill {fill} rows >= 500")
+    during = sum(1 for r in rows if stall.get("from", 0.0) <= float(r[col["mono_s"]]) <= stall.get("to", 0.0))
+    row_bytes = os.path.getsize(copy) / max(1, len(rows) + 1)
+    buffered = (65536 + 65536) / row_bytes
+    need = max(1, int(0.5 * (during - buffered)))
+    print(f"     stall: {during} rows logged during the {STALL_S:g} s, {buffered:.0f} of them fit the pipe and stdio "
+          f"({row_bytes:.0f} bytes a row): the ring must show at least half the rest, {need}")
+    check(fill >= need, f"the ring held the stalled writer's backlog: max fill {fill} rows >= {need}")
     check_candump(f"{out}/bus.log", m["candump"])
 
 

@@ -106,10 +106,29 @@ for iface in ("A", "B"):
     m = sum(1 for t, _ in sent[iface] if t < 4.0)  # the recording, without the kinds appended at 5 s
     span_log = sent[iface][m - 1][0] - sent[iface][0][0]
     span_wire = played[iface][m - 1][0] - played[iface][0][0]
+    # Pacing: canplayer sends each frame at its log time, never before, and
+    # late by what the guest's scheduling allows (under TCG on a busy host a
+    # burst after a stall; the span compared end to end grew 0.37 -> 0.71 s
+    # so). So compare the rate, not the span: each frame's lateness
+    # (wire - log time, less the least of them) has a lower envelope that
+    # stays flat when the replay runs at the log's rate; the least lateness
+    # of the first and of the last quarter of the frames may differ by 5 %
+    # of the span + 10 ms (the old tolerance), whatever the bursts between.
+    # Playing as fast as possible, or at a wrong time unit, tilts it by the
+    # whole span.
+    late = [w - l for (l, _), (w, _) in zip(sent[iface][:m], played[iface][:m])]
+    floor = min(late)
+    late = [x - floor for x in late]
+    q = max(1, m // 4)
+    drift = min(late[-q:]) - min(late[:q])
+    srt = sorted(late)
     print(f"canplayer {iface}: {len(a)} frames identical and in order; span {span_log:.3f} s in the log, "
-          f"{span_wire:.3f} s on the wire")
-    if abs(span_wire - span_log) > 0.05 * span_log + 0.01:
-        problems.append(f"canplayer on {iface}: span {span_wire:.3f} s for {span_log:.3f} s")
+          f"{span_wire:.3f} s on the wire; lateness p50 {1e3 * srt[len(srt) // 2]:.1f} ms, "
+          f"max {1e3 * srt[-1]:.1f} ms; least lateness last quarter vs first {1e3 * drift:+.1f} ms "
+          f"(bound +-{1e3 * (0.05 * span_log + 0.01):.1f} ms)")
+    if abs(drift) > 0.05 * span_log + 0.01:
+        problems.append(f"canplayer on {iface}: the replay's rate is not the log's (least lateness drifts "
+                        f"{1e3 * drift:+.1f} ms over a {span_log:.3f} s span)")
 
 # 2. winchctl --can --candump against the kernel's view.
 # (The firmware's own run is hil.two_process_vcan's to judge: here a third
@@ -145,14 +164,20 @@ for iface in ("vcan0", "vcan1"):
     # invented a gap of ~2 000 frames at the start.
     offs = sorted(w[0] - r[0] for r, w in zip(rc_t, wc_t))
     off = offs[len(offs) // 2] if offs else 0.0
+    # The matching window: 2 ms, or wider when this run's own commands show
+    # the mapping spreading further (each drain maps the kernel's realtime
+    # stamps through a bracketed clock reading, which a busy guest widens):
+    # the commands' offsets' spread about their median, measured, printed.
+    spread = max((abs(o - off) for o in offs), default=0.0)
+    win = max(0.002, spread)
     wire_t = [t for t, _ in wd_t]
     used = [False] * len(wd_t)
     unmatched = 0
     for t, f in rd_t:
         tm = t + off
-        k = bisect.bisect_left(wire_t, tm - 0.002)
+        k = bisect.bisect_left(wire_t, tm - win)
         best = None
-        while k < len(wd_t) and wire_t[k] <= tm + 0.002:
+        while k < len(wd_t) and wire_t[k] <= tm + win:
             if not used[k] and wd_t[k][1] == f and (best is None or abs(wire_t[k] - tm) < abs(wire_t[best] - tm)):
                 best = k
             k += 1
@@ -166,7 +191,8 @@ for iface in ("vcan0", "vcan1"):
     ok_c = rc == wc
     ok_d = bool(rd_t) and unmatched == 0 and gaps <= lost
     print(f"--candump {iface}: {len(rc)} commands ({'same as' if ok_c else 'NOT'} the wire's {len(wc)}), "
-          f"{len(rd_t)} drive frames ({unmatched} not on the wire within 2 ms; the wire's {len(wd_t)} hold "
+          f"{len(rd_t)} drive frames ({unmatched} not on the wire within {1e3 * win:.1f} ms (the commands' "
+          f"offsets spread {1e3 * spread:.2f} ms); the wire's {len(wd_t)} hold "
           f"{gaps} inside the recording's span that it lacks, the socket lost {lost})")
     if not (ok_c and ok_d) or len(rc) < 8:  # at least the arming commands
         problems.append(f"--candump {iface}: the recording is not what the wire carried")
