@@ -135,6 +135,45 @@ def show_job(job_dir):
             print(read_text(p).rstrip())
 
 
+WATCHDOG_EXPIRED = 0x01000000  # odrive::ODriveError::kWatchdogTimerExpired
+
+
+def attempts(out, job):
+    """The job's last attempt's directory, and the problems with the earlier
+    ones. vm_jobs.sh repeats a two-process job (as JOB.2, JOB.3) whose
+    firmware ended because a drive's watchdog expired: a guest stall, the
+    host's doing. Each repeated attempt must show why: a gap between two of
+    its logged periods (the firmware sends every drive a torque each period)
+    longer than the drives' watchdog_timeout_s, before the fault. An expiry
+    without such a gap is the firmware's, and fails the check."""
+    names = [job] + [f"{job}.{n}" for n in (2, 3) if os.path.isdir(os.path.join(out, f"{job}.{n}"))]
+    wd_s = float(yaml.safe_load(open(os.path.join(SRC, "config", "paper.yaml")))["can"]["watchdog_timeout_s"])
+    problems = []
+    for name in names[:-1]:
+        d = os.path.join(out, name)
+        try:
+            fw = json.load(open(os.path.join(d, "fw.json")))
+            rows = read_csv(os.path.join(d, "fw.csv"))
+        except (OSError, ValueError) as e:
+            problems.append(f"{name}: repeated, but its files do not say why ({e})")
+            continue
+        mono = [float(r["mono_s"]) for r in rows]
+        i_det = next((i for i, r in enumerate(rows) if r["fault"] != "none"), len(rows))
+        g = max(((b - a, a) for a, b in zip(mono[:i_det], mono[1:i_det + 1])), default=(0.0, 0.0))
+        explained = fw["fault"] == "drive_error" and fw["fault_detail"] & WATCHDOG_EXPIRED and g[0] > wd_s
+        print(f"attempt {name}: {fw['fault']} of drive {fw['fault_drive']} (0x{fw['fault_detail']:x}) in "
+              f"{rows[i_det - 1]['state'] if 0 < i_det <= len(rows) else '?'}; longest gap between its periods "
+              f"before it {1e3 * g[0]:.1f} ms (watchdog {1e3 * wd_s:.0f} ms): "
+              + ("a guest stall, repeated" if explained else "NOT explained by a stall"))
+        if not explained:
+            problems.append(f"{name}: the drive's watchdog expired without a logged gap over {1e3 * wd_s:.0f} ms "
+                            f"(longest {1e3 * g[0]:.1f} ms)")
+    last = os.path.join(out, names[-1])
+    if len(names) > 1:
+        print(f"judging the last attempt, {names[-1]}")
+    return last, problems
+
+
 # ------------------------------------------------------------------ socketcan
 
 def check_socketcan(out):
@@ -164,7 +203,7 @@ def check_two_process(out, bin_dir):
     import subprocess
     import join_logs
 
-    d = os.path.join(out, "two_process")
+    d, earlier = attempts(out, "two_process")
     need_files(d, ["fw.exit", "fw.json", "fw.csv", "truth.csv", "fw.txt", "serve.txt"])
     show_job(d)
     print("--- winchctl")
@@ -182,7 +221,7 @@ def check_two_process(out, bin_dir):
                     "--duration", "8", "--metrics", sim_json, "--log", sim_csv],
                    cwd=SRC, check=True, stdout=subprocess.DEVNULL)
 
-    p = Problems()
+    p = Problems(earlier)
     code = int(read_text(os.path.join(d, "fw.exit")))
     fw = json.load(open(os.path.join(d, "fw.json")))
     p.check(code == 0, f"winchctl exit {code}")
@@ -390,7 +429,7 @@ def detection_window(job, cfg, mono, i_det, t_mono, inj, det_mono):
 
 def check_fault(out, job):
     cfg = rig_config()
-    d = os.path.join(out, job)
+    d, earlier = attempts(out, job)
     need_files(d, ["job.txt", "fw.exit", "fw.json", "fw.csv", "truth.csv"])
     show_job(d)
     flags = serve_flags(d)
@@ -400,7 +439,7 @@ def check_fault(out, job):
         "fault_axis_error": ("--fault-error-axis", "--fault-error-at"),
     }[job]
     axis, at_s = int(flags[axis_flag]), float(flags[at_flag])
-    p = Problems()
+    p = Problems(earlier)
 
     fw = json.load(open(os.path.join(d, "fw.json")))
     code = int(read_text(os.path.join(d, "fw.exit")))

@@ -148,6 +148,27 @@ run_pair() {
   prev=$name prev_serve=$serve prev_after_cs=$after_cs prev_ifaces=$ifaces
 }
 
+# run_job NAME SCENARIO TRACKING_S AFTER_CS [flags...]: run_pair, and again
+# (as NAME.2, NAME.3) while the firmware ended because a drive's 50 ms
+# watchdog expired (drive_error 0x01000000, WATCHDOG_TIMER_EXPIRED): a whole
+# guest stall of ~100 ms still happens under TCG on a busy host, and then the
+# run says nothing about what its job tests. check_hil.py judges the last
+# attempt and requires every earlier one's expiry to be explained by a gap
+# between two of its logged periods longer than the watchdog (a firmware that
+# stopped feeding it on its own would not show one, and fails).
+run_job() {
+  run_pair "$@"
+  base=$1
+  attempt=1
+  while [ $attempt -lt 3 ] && grep -q '"fault_detail": 16777216,' "$scratch/$prev/fw.json" 2>/dev/null; do
+    attempt=$((attempt + 1))
+    echo "job $prev: a drive's watchdog expired (guest stall): again as $base.$attempt"
+    shift
+    set -- "$base.$attempt" "$@"
+    run_pair "$@"
+  done
+}
+
 for job in $jobs; do
   case $job in
     socketcan)
@@ -174,17 +195,17 @@ for job in $jobs; do
       save candump
       echo "job candump done"
       ;;
-    two_process) run_pair two_process paper-smooth 8 50 ;;
+    two_process) run_job two_process paper-smooth 8 50 ;;
     fault_silent_node)
-      run_pair fault_silent_node paper-smooth $fault_tracking_s $fault_after_cs \
+      run_job fault_silent_node paper-smooth $fault_tracking_s $fault_after_cs \
         --fault-silent-axis 2 --fault-silent-from $fault_at_s
       ;;
     fault_frozen_encoder)
-      run_pair fault_frozen_encoder paper-smooth $fault_tracking_s $fault_after_cs \
+      run_job fault_frozen_encoder paper-smooth $fault_tracking_s $fault_after_cs \
         --fault-frozen-encoder 0 --fault-frozen-at $fault_at_s
       ;;
     fault_axis_error)
-      run_pair fault_axis_error paper-smooth $fault_tracking_s $fault_after_cs \
+      run_job fault_axis_error paper-smooth $fault_tracking_s $fault_after_cs \
         --fault-error-axis 1 --fault-error-at $fault_at_s
       ;;
     *) echo "vm_jobs.sh: unknown job $job" >&2 ;;
