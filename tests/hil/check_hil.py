@@ -276,37 +276,45 @@ def check_tracking(p, d, rows, sim_rows):
     (truth.csv mono_s). A row is on time when no period or step in the
     RECOVERY_S before it was more than ON_TIME_TOL_S late; those rows' RMS
     error is at most twice --sim's over the same trajectory times, per axis
-    (the bound as it was, for the timing --sim has). Every other row is
+    (the bound as it was, for the timing --sim has), plus a_max tau^2 for the
+    largest lateness tau below the tolerance that they did see (0.1 mm at
+    4-5 ms: under load the on-time ratio rose from 1.6-1.7 to 1.8). Every
+    other row is
     within the error a held command can add over the excursion: at most
     2 x --sim's largest error + a_max tau^2 (tau the longest excursion before
     the row, a_max the reference's peak acceleration: a command meant for
     +a_max held while -a_max is due). Both bounds and what they were derived
-    from are printed; with no excursion this is the old check."""
+    from are printed; with every row on time to the microsecond this is the
+    old check."""
     import join_logs
     np = join_logs.np
     dt = 1.0 / RATE_HZ
     cols, states = join_logs.join(os.path.join(d, "fw.csv"), os.path.join(d, "truth.csv"))
     mono_fw = np.array([float(r["mono_s"]) for r in rows])
     truth_mono = np.array([float(r["mono_s"]) for r in read_csv(os.path.join(d, "truth.csv"))])
-    # Excursions: (instant, how late beyond the nominal spacing).
-    exc_fw = [(t, g - dt) for t, g in zip(mono_fw, gaps(list(mono_fw))) if g - dt > ON_TIME_TOL_S]
-    exc_rig = [(t, g - ENCODER_PERIOD_S) for t, g in zip(truth_mono, gaps(list(truth_mono)))
-               if g - ENCODER_PERIOD_S > ON_TIME_TOL_S]
-    exc = sorted(exc_fw + exc_rig)
+    # Lateness: (instant, how much a period or step came later than its
+    # nominal spacing); excursions are those over ON_TIME_TOL_S.
+    lat_fw = [(t, g - dt) for t, g in zip(mono_fw[1:], gaps(list(mono_fw))[1:]) if g > dt]
+    lat_rig = [(t, g - ENCODER_PERIOD_S) for t, g in zip(truth_mono[1:], gaps(list(truth_mono))[1:])
+               if g > ENCODER_PERIOD_S]
+    exc_fw = [x for x in lat_fw if x[1] > ON_TIME_TOL_S]
+    exc_rig = [x for x in lat_rig if x[1] > ON_TIME_TOL_S]
+    lat = sorted(lat_fw + lat_rig)
     sel = np.array([s == "TRACKING" for s in states]) & (cols["t_s"] >= SETTLE_S)
     # join_logs.join keeps the firmware rows inside the truth log with a
     # finite t_s, in order: rebuild their mono_s to place the excursions.
     t_s_fw = np.array([float(r["t_s"]) for r in rows])
     kept = np.isfinite(t_s_fw) & (mono_fw >= truth_mono.min()) & (mono_fw <= truth_mono.max())
     m = mono_fw[kept]
-    ex_t = np.array([t for t, _ in exc]) if exc else np.array([])
-    ex_l = np.array([l for _, l in exc]) if exc else np.array([])
-    tau = np.zeros(len(m))
+    ex_t = np.array([t for t, _ in lat]) if lat else np.zeros(0)
+    ex_l = np.array([x for _, x in lat]) if lat else np.zeros(0)
+    tau = np.zeros(len(m))  # the largest lateness in the RECOVERY_S before each row
     for i, t in enumerate(m):
-        w = (ex_t <= t) & (ex_t > t - RECOVERY_S)
-        tau[i] = ex_l[w].max() if w.any() else 0.0
-    on_time = sel & (tau == 0.0)
-    late = sel & (tau > 0.0)
+        lo, hi = np.searchsorted(ex_t, t - RECOVERY_S, side="right"), np.searchsorted(ex_t, t, side="right")
+        tau[i] = ex_l[lo:hi].max() if hi > lo else 0.0
+    on_time = sel & (tau <= ON_TIME_TOL_S)
+    late = sel & (tau > ON_TIME_TOL_S)
+    exc = exc_fw + exc_rig
     sim_t = np.array([float(r["t_s"]) for r in sim_rows])
     sim_ok = np.array([r["state"] == "TRACKING" for r in sim_rows]) & (sim_t >= SETTLE_S)
     # The reference's peak acceleration, from --sim's log (a period exactly
@@ -330,11 +338,13 @@ def check_tracking(p, d, rows, sim_rows):
             idx = np.searchsorted(sim_t, cols["t_s"][on_time]).clip(0, len(sim_t) - 1)
             sim_rms = float(np.sqrt(np.mean(es[idx] ** 2)))
             hil_rms = float(np.sqrt(np.mean(e[on_time] ** 2)))
-            print(f"  {a}: on time rms {hil_rms:.3f} mm, bound 2 x --sim's {sim_rms:.3f} mm over the same t_s = "
-                  f"{2 * sim_rms:.3f} mm")
-            p.check(hil_rms <= 2.0 * sim_rms,
+            # Within the tolerance the lateness still adds up to a_max tau^2.
+            jit = 1e3 * a_max * float(tau[on_time].max()) ** 2
+            print(f"  {a}: on time rms {hil_rms:.3f} mm, bound 2 x --sim's {sim_rms:.3f} mm over the same t_s "
+                  f"+ a_max tau^2 ({1e3 * tau[on_time].max():.1f} ms: {jit:.3f} mm) = {2 * sim_rms + jit:.3f} mm")
+            p.check(hil_rms <= 2.0 * sim_rms + jit,
                     f"rms {a} error {hil_rms:.3f} mm over the {int(on_time.sum())} on-time rows > 2 x "
-                    f"{sim_rms:.3f} mm (winchctl --sim, same trajectory times)")
+                    f"{sim_rms:.3f} mm (winchctl --sim, same trajectory times) + {jit:.3f} mm (a_max tau^2)")
         if late.any():
             sim_max = float(np.max(np.abs(es[sim_ok])))
             bound = 2.0 * sim_max + 1e3 * a_max * tau[late] ** 2
