@@ -84,8 +84,9 @@ ON_TIME_TOL_S = 0.005  # two_process: a firmware period or rig step later than
 # this past its nominal spacing is a timing excursion (the guest on a quiet
 # host: wake-ups p99 1-2 ms, max 5-10 ms; the 2 x --sim bound held there)
 RECOVERY_S = 0.5  # two_process: rows this long after an excursion are judged
-# by the excursion's own bound, not by --sim's (the loop's error after a
-# 50 ms stall is back within its usual band in well under 0.5 s)
+# by the excursion's own bound, not by --sim's. Chosen from the runs under
+# load, not derived: after 12-25 ms stalls the error's rise over the rows
+# before them faded within 0.2-0.4 s.
 
 
 class Problems(list):
@@ -279,8 +280,8 @@ def check_tracking(p, d, rows, sim_rows):
     (the bound as it was, for the timing --sim has), plus a_max tau^2 for the
     largest lateness tau below the tolerance that they did see (0.1 mm at
     4-5 ms: under load the on-time ratio rose from 1.6-1.7 to 1.8). Every
-    other row is
-    within the error a held command can add over the excursion: at most
+    other row is within the error a held command can add over the
+    excursion: at most
     2 x --sim's largest error + a_max tau^2 (tau the longest excursion before
     the row, a_max the reference's peak acceleration: a command meant for
     +a_max held while -a_max is due). Both bounds and what they were derived
