@@ -40,17 +40,6 @@ void require(bool ok, const std::string& what) {
 
 [[nodiscard]] std::int64_t to_ns(double s) noexcept { return static_cast<std::int64_t>(std::llround(s * 1e9)); }
 
-// The request slot of a Get_ command (AxisStatus pending order).
-[[nodiscard]] int request_slot(Cmd c) noexcept {
-  switch (c) {
-    case Cmd::kGetError: return 0;
-    case Cmd::kGetEncoderEstimates: return 1;
-    case Cmd::kGetBusVoltageCurrent: return 2;
-    case Cmd::kGetTorques: return 3;
-    default: return -1;
-  }
-}
-
 void check_fault_axis(int axis, double at_s, const char* name) {
   require(axis >= -1 && axis < kNumCables, std::string("faults.") + name + " must be -1 or 0..3");
   require(std::isfinite(at_s), std::string("faults: the time of ") + name + " must be finite");
@@ -138,10 +127,8 @@ SimulatedRig::SimulatedRig(const RigModel& model, const CanConfig& can, const Si
   const std::int64_t stagger_ns =
       std::min(to_ns(kHeartbeatStagger_s), heartbeat_period_ns_ / (2 * static_cast<std::int64_t>(kNumCables)));
   for (std::size_t i = 0; i < kNumCables; ++i) {
-    Axis& a = axes_[i];
-    a.st.node_id = can.drives[i].node_id;
-    a.st.bus = can.drives[i].bus;
-    a.heartbeat_phase_ns = static_cast<std::int64_t>(i) * stagger_ns;
+    axes_[i].configure(can.drives[i].node_id, can.drives[i].bus, static_cast<std::int64_t>(i) * stagger_ns,
+                       heartbeat_period_ns_, reboot_ns_);
   }
 
   // Delay line: every frame the rig can generate within the latency, with
@@ -160,8 +147,8 @@ double SimulatedRig::rig_time_s(std::int64_t now_ns) const noexcept {
 }
 
 bool SimulatedRig::all_closed_loop() const noexcept {
-  for (const Axis& a : axes_) {
-    if (a.st.state != AxisState::kClosedLoopControl) return false;
+  for (const OdriveAxis& a : axes_) {
+    if (!a.closed_loop()) return false;
   }
   return true;
 }
@@ -191,7 +178,7 @@ double SimulatedRig::next_uniform() noexcept {
 }
 
 double SimulatedRig::torque_acting_Nm(std::size_t i) const noexcept {
-  const AxisStatus& st = axes_[i].st;
+  const AxisStatus& st = axes_[i].status();
   if (st.state != AxisState::kClosedLoopControl) return 0.0;
   if (winch_plant_ != nullptr) {
     const double lim = model_.winch[i].motor_torque_limit_Nm;
@@ -202,158 +189,56 @@ double SimulatedRig::torque_acting_Nm(std::size_t i) const noexcept {
 
 // ---------------------------------------------------------------- receive
 
-void SimulatedRig::disarm(Axis& a, std::uint32_t error) noexcept {
-  a.st.state = AxisState::kIdle;
-  a.st.active_errors |= error;
-  a.st.disarm_reason = error;
-  a.st.procedure_result = result(ProcedureResult::kDisarmed);
-}
-
-void SimulatedRig::request_state(Axis& a, AxisState s, std::int64_t now_ns) noexcept {
-  AxisStatus& st = a.st;
-  switch (s) {
-    case AxisState::kIdle:
-      st.state = AxisState::kIdle;
-      st.procedure_result = result(ProcedureResult::kSuccess);
-      return;
-    case AxisState::kClosedLoopControl:
-      if (st.state == AxisState::kClosedLoopControl) return;
-      if (st.active_errors != 0) {
-        ++st.counters.refused_closed_loop;
-        st.procedure_result = result(ProcedureResult::kDisarmed);
-        return;
-      }
-      if (st.control_mode != ControlMode::kTorqueControl || st.input_mode != InputMode::kPassthrough) {
-        ++st.counters.refused_closed_loop;
-        disarm(a, bits(ODriveError::kBadConfig));
-        return;
-      }
-      st.state = AxisState::kClosedLoopControl;
-      st.procedure_result = result(ProcedureResult::kBusy);
-      a.watchdog_fed_ns = now_ns;
-      return;
-    default: ++st.counters.unsupported; return;
-  }
-}
-
-void SimulatedRig::start_reboot(Axis& a, std::int64_t now_ns) noexcept {
-  AxisStatus& st = a.st;
-  st.rebooting = true;
-  a.reboot_until_ns = now_ns + reboot_ns_;
-  st.state = AxisState::kIdle;
-  st.active_errors = 0;
-  st.disarm_reason = 0;
-  st.procedure_result = result(ProcedureResult::kSuccess);
-  st.control_mode = ControlMode::kPositionControl;
-  st.input_mode = InputMode::kPassthrough;
-  st.torque_setpoint_Nm = 0.0;
-  st.velocity_limit_rev_per_s = 0.0;
-  st.current_limit_A = 0.0;
-  a.pending = {};
-}
-
 void SimulatedRig::handle(std::size_t bus, const CanFrame& f, std::int64_t now_ns) noexcept {
   const odrive::Decoded d = odrive::decode_any(f);
   if (d.status == DecodeStatus::kNotOurs) {
     ++counters_.not_ours;
     return;
   }
-  Axis* found = nullptr;
-  for (Axis& a : axes_) {
-    if (a.st.bus == bus && a.st.node_id == d.node) found = &a;
+  OdriveAxis* found = nullptr;
+  for (OdriveAxis& a : axes_) {
+    if (a.status().bus == bus && a.status().node_id == d.node) found = &a;
   }
   if (found == nullptr) {
     ++counters_.other_nodes;
     return;
   }
-  Axis& a = *found;
-  AxisStatus& st = a.st;
-  AxisCounters& c = st.counters;
-  st.frame_received = true;
-  st.last_rx_s = rig_time_s(now_ns);
-  if (st.rebooting) {
-    ++c.frames_ignored;
-    return;
-  }
-  if (d.status != DecodeStatus::kOk) {
-    if (d.status == DecodeStatus::kNonFinite && d.cmd == Cmd::kSetInputTorque) {
-      ++c.nonfinite_torque;
-    } else {
-      ++c.frames_rejected;
-    }
-    return;
-  }
-
-  if (const auto* m = std::get_if<odrive::SetInputTorque>(&d.msg)) {
-    st.torque_setpoint_Nm = m->torque_Nm;
-    st.torque_received = true;
-    st.last_torque_rx_s = st.last_rx_s;
-    a.watchdog_fed_ns = now_ns;
-  } else if (const auto* m = std::get_if<odrive::SetAxisState>(&d.msg)) {
-    request_state(a, m->requested_state, now_ns);
-  } else if (const auto* m = std::get_if<odrive::SetControllerMode>(&d.msg)) {
-    st.control_mode = m->control_mode;
-    st.input_mode = m->input_mode;
-    const bool supported = st.control_mode == ControlMode::kTorqueControl && st.input_mode == InputMode::kPassthrough;
-    if (!supported && st.state == AxisState::kClosedLoopControl) disarm(a, bits(ODriveError::kBadConfig));
-  } else if (std::holds_alternative<odrive::Estop>(d.msg)) {
-    disarm(a, bits(ODriveError::kEstopRequested));
-  } else if (std::holds_alternative<odrive::ClearErrors>(d.msg)) {
-    st.active_errors = 0;
-  } else if (const auto* m = std::get_if<odrive::SetLimits>(&d.msg)) {
-    st.velocity_limit_rev_per_s = m->velocity_limit_rev_per_s;
-    st.current_limit_A = m->current_limit_A;
-  } else if (const auto* m = std::get_if<odrive::Reboot>(&d.msg)) {
-    if (m->action == odrive::RebootAction::kEnterDfuMode) {
-      ++c.unsupported;
-      return;
-    }
-    start_reboot(a, now_ns);
-  } else if (const auto* m = std::get_if<odrive::Request>(&d.msg)) {
-    const int slot = request_slot(m->what);
-    if (slot < 0) {
-      ++c.unsupported;
-      return;
-    }
-    auto& n = a.pending[static_cast<std::size_t>(slot)];
-    if (n < kMaxAnswersPerStep) ++n;
-  } else {
-    // Heartbeat, estimates, Get_ answers: ODrive -> host messages with our id.
-    ++c.unsupported;
-    return;
-  }
-  ++c.frames_accepted;
+  found->handle(d, now_ns, rig_time_s(now_ns));
 }
 
 // ------------------------------------------------------------------ send
 
 void SimulatedRig::transmit(std::size_t i, const CanFrame& f) noexcept {
-  AxisStatus& st = axes_[i].st;
-  if (bus_off_ && static_cast<int>(st.bus) == faults_.bus_off_bus) {
-    ++st.counters.tx_suppressed;
+  OdriveAxis& a = axes_[i];
+  AxisCounters& c = a.counters();
+  if (bus_off_ && static_cast<int>(a.status().bus) == faults_.bus_off_bus) {
+    ++c.tx_suppressed;
     return;
   }
-  if (buses_[st.bus]->send(f) == SendResult::kQueued) {
-    ++st.counters.tx_frames;
+  if (buses_[a.status().bus]->send(f) == SendResult::kQueued) {
+    ++c.tx_frames;
   } else {
-    ++st.counters.tx_failed;
+    ++c.tx_failed;
   }
 }
 
+// A frame the rig generates, through the faults: silent node, frame loss,
+// extra latency (the delay line).
 void SimulatedRig::emit(std::size_t i, const CanFrame& f, std::int64_t now_ns) noexcept {
-  Axis& a = axes_[i];
-  if (a.silent) {
-    ++a.st.counters.tx_suppressed;
+  OdriveAxis& a = axes_[i];
+  AxisCounters& c = a.counters();
+  if (a.silent()) {
+    ++c.tx_suppressed;
     return;
   }
   if (faults_.frame_drop_rate > 0.0 && next_uniform() < faults_.frame_drop_rate) {
-    ++a.st.counters.tx_lost_fault;
+    ++c.tx_lost_fault;
     return;
   }
   if (latency_ns_ > 0) {
     if (delay_count_ == delay_line_.size()) {
       ++counters_.delay_overflow;
-      ++a.st.counters.tx_lost_fault;
+      ++c.tx_lost_fault;
       return;
     }
     std::size_t at = delay_head_ + delay_count_;
@@ -365,31 +250,12 @@ void SimulatedRig::emit(std::size_t i, const CanFrame& f, std::int64_t now_ns) n
   transmit(i, f);
 }
 
-void SimulatedRig::send_answers(std::size_t i, std::int64_t now_ns) noexcept {
-  Axis& a = axes_[i];
-  const AxisStatus& st = a.st;
-  const std::uint8_t node = st.node_id;
-  for (std::size_t slot = 0; slot < a.pending.size(); ++slot) {
-    for (; a.pending[slot] > 0; --a.pending[slot]) {
-      CanFrame f;
-      switch (slot) {
-        case 0: f = odrive::encode(node, odrive::ErrorStatus{st.active_errors, st.disarm_reason}); break;
-        case 1: f = odrive::encode(node, odrive::EncoderEstimates{a.pos_rev, a.vel_rev_per_s}); break;
-        case 2: {
-          const double omega_rad_s = 2.0 * std::numbers::pi * true_encoders().motor_turns_per_s(static_cast<int>(i));
-          const double current_A = st.torque_applied_Nm * omega_rad_s / kBusVoltage_V;
-          f = odrive::encode(
-              node, odrive::BusVoltageCurrent{static_cast<float>(kBusVoltage_V), static_cast<float>(current_A)});
-          break;
-        }
-        default:
-          f = odrive::encode(node, odrive::Torques{static_cast<float>(st.torque_setpoint_Nm),
-                                                   static_cast<float>(st.torque_applied_Nm)});
-          break;
-      }
-      ++a.st.counters.rtr_answered;
-      emit(i, f, now_ns);
-    }
+void SimulatedRig::release_delayed(std::int64_t now_ns) noexcept {
+  while (delay_count_ > 0 && delay_line_[delay_head_].release_ns <= now_ns) {
+    const Delayed& e = delay_line_[delay_head_];
+    transmit(e.axis, e.frame);
+    delay_head_ = delay_head_ + 1 == delay_line_.size() ? 0 : delay_head_ + 1;
+    --delay_count_;
   }
 }
 
@@ -421,29 +287,83 @@ void SimulatedRig::hold() noexcept {
   turns_offset_ += before.motor_turns;
 }
 
+// The grab starts resting on its support at home (the floor or a cradle):
+// the support pushes up, and friction holds it sideways, until the cables
+// carry more than its weight; after lift-off it hangs on the cables alone.
+// (No floor after lift-off: the safety issue adds the floor and landing.)
+bool SimulatedRig::lifts_off(const Vec4& torque_Nm, double t_s) const noexcept {
+  const PlantTruth tr = plant_->truth();
+  const Mat34 W = structure_matrix(cable_jacobian(model_, tr.p_WG_m));
+  Vec4 cable_N;
+  for (int k = 0; k < kNumCables; ++k) {
+    cable_N(k) = std::max(0.0, tension_for_motor_torque_N(model_.winch[static_cast<std::size_t>(k)], torque_Nm(k)));
+  }
+  const double mass_kg = tr.mass_kg > 0.0 ? tr.mass_kg : model_.mass_kg;
+  const double up_N = (W * cable_N).z() + disturbance_.force_N(t_s).z() - mass_kg * model_.gravity_mps2;
+  return up_N > 0.0;
+}
+
+// (c) The plant over [t, t + dt_s] with the torques acting, or the grab held.
+void SimulatedRig::step_plant(double t_s, double dt_s) noexcept {
+  Vec4 torque_Nm = Vec4::Zero();
+  for (std::size_t i = 0; i < kNumCables; ++i) {
+    axes_[i].set_torque_applied(torque_acting_Nm(i));
+    torque_Nm(static_cast<int>(i)) = axes_[i].torque_command_Nm();  // the winch plant saturates itself
+  }
+  bool airborne = !on_support_;
+  if (on_support_ && all_closed_loop() && lifts_off(torque_Nm, t_s)) {
+    on_support_ = false;
+    airborne = true;
+  }
+  // Brakes: a fitted brake holds its drum whenever its axis is disarmed.
+  std::array<bool, kNumCables> brake{};
+  for (std::size_t i = 0; i < kNumCables; ++i) brake[i] = model_.winch[i].brake && !axes_[i].closed_loop();
+  plant_->set_brakes(brake);
+  // Once lifted off its support the grab hangs on the cables (and brakes),
+  // whatever the axes do: a disarmed winch without a brake lets it fall.
+  if (airborne) {
+    if (std::isfinite(dt_s) && dt_s > 0.0) {
+      plant_->advance(t_s, dt_s, torque_Nm, disturbance_);
+      held_ = false;
+      ++counters_.plant_steps;
+    }
+  } else {
+    if (!held_) hold();
+    ++counters_.held_steps;
+  }
+}
+
 // ------------------------------------------------------------------- step
 
 void SimulatedRig::step(std::int64_t now_ns, double dt_s) noexcept {
-  if (!started_) {
-    started_ = true;
-    start_ns_ = now_ns;
-    next_encoder_ns_ = now_ns;
-    for (Axis& a : axes_) a.next_heartbeat_ns = now_ns + a.heartbeat_phase_ns;
-  }
+  if (!started_) start(now_ns);
   const double t_s = rig_time_s(now_ns);
   time_s_ = t_s;
+  inject_faults(t_s);
+  axis_timers(now_ns);  // reboots that end
+  receive(now_ns);
+  for (OdriveAxis& a : axes_) {
+    if (watchdog_timeout_ns_ > 0) a.check_watchdog(now_ns, watchdog_timeout_ns_);
+  }
+  const bool encoder_due = sample_encoders(now_ns);
+  step_plant(t_s, dt_s);
+  send(now_ns, encoder_due);
+}
 
-  // Faults that switch on at a time, and reboots that end.
+void SimulatedRig::start(std::int64_t now_ns) noexcept {
+  started_ = true;
+  start_ns_ = now_ns;
+  next_encoder_ns_ = now_ns;
+  for (OdriveAxis& a : axes_) a.start(now_ns);
+}
+
+// The faults of this instant: those that switch on at a time, the slip.
+void SimulatedRig::inject_faults(double t_s) noexcept {
   if (faults_.bus_off_bus >= 0 && t_s >= faults_.bus_off_at_s) bus_off_ = true;
   for (std::size_t i = 0; i < kNumCables; ++i) {
-    Axis& a = axes_[i];
     const int ii = static_cast<int>(i);
-    a.silent = faults_.silent_axis == ii && t_s >= faults_.silent_from_s;
-    if (faults_.frozen_encoder_axis == ii && t_s >= faults_.frozen_encoder_at_s) a.st.encoder_frozen = true;
-    if (a.st.rebooting && now_ns >= a.reboot_until_ns) {
-      a.st.rebooting = false;
-      a.next_heartbeat_ns = now_ns;  // the first heartbeat right after boot
-    }
+    axes_[i].set_silent(faults_.silent_axis == ii && t_s >= faults_.silent_from_s);
+    if (faults_.frozen_encoder_axis == ii && t_s >= faults_.frozen_encoder_at_s) axes_[i].freeze_encoder();
   }
   if (faults_.slip_axis >= 0 || !faults_.creep_rate_mps.isZero(0.0)) {
     Vec4 slip_m = faults_.creep_rate_mps * t_s;
@@ -452,10 +372,16 @@ void SimulatedRig::step(std::int64_t now_ns, double dt_s) noexcept {
   }
   if (faults_.error_axis >= 0 && !error_injected_ && t_s >= faults_.error_at_s) {
     error_injected_ = true;
-    disarm(axes_[static_cast<std::size_t>(faults_.error_axis)], faults_.error_code);
+    axes_[static_cast<std::size_t>(faults_.error_axis)].disarm(faults_.error_code);
   }
+}
 
-  // (a) Receive.
+void SimulatedRig::axis_timers(std::int64_t now_ns) noexcept {
+  for (OdriveAxis& a : axes_) a.end_reboot_if_due(now_ns);
+}
+
+// (a) Drain every bus (a bus under the bus-off fault is drained and discarded).
+void SimulatedRig::receive(std::int64_t now_ns) noexcept {
   for (std::size_t b = 0; b < buses_.size(); ++b) {
     const bool off = bus_off_ && static_cast<int>(b) == faults_.bus_off_bus;
     for (int round = 0; round < 64; ++round) {
@@ -471,96 +397,30 @@ void SimulatedRig::step(std::int64_t now_ns, double dt_s) noexcept {
       if (n < rx_buf_.size()) break;
     }
   }
+}
 
-  // (b) Watchdog.
-  if (watchdog_timeout_ns_ > 0) {
-    for (Axis& a : axes_) {
-      if (a.st.state == AxisState::kClosedLoopControl && now_ns - a.watchdog_fed_ns > watchdog_timeout_ns_) {
-        disarm(a, bits(ODriveError::kWatchdogTimerExpired));
-      }
-    }
-  }
-
-  // (c) Sample the encoders now, before the plant moves on: a frame sent at
-  // time t carries the state at t, as a drive's estimate would.
-  bool encoder_due = false;
-  if (now_ns >= next_encoder_ns_) {
-    encoder_due = true;
-    reported_ = sensors_.process(true_encoders());
-    next_encoder_ns_ += encoder_period_ns_;
-    if (next_encoder_ns_ <= now_ns) next_encoder_ns_ = now_ns + encoder_period_ns_;  // fell behind: re-phase
-    for (std::size_t i = 0; i < kNumCables; ++i) {
-      Axis& a = axes_[i];
-      if (a.st.encoder_frozen) continue;
-      a.pos_rev = static_cast<float>(reported_.motor_turns(static_cast<int>(i)));
-      a.vel_rev_per_s = static_cast<float>(reported_.motor_turns_per_s(static_cast<int>(i)));
-    }
-  }
-
-  // (d) Plant.
-  Vec4 torque_Nm = Vec4::Zero();
+// Sample the encoders now, before the plant moves on: a frame sent at time t
+// carries the state at t, as a drive's estimate would. True when due.
+bool SimulatedRig::sample_encoders(std::int64_t now_ns) noexcept {
+  if (now_ns < next_encoder_ns_) return false;
+  reported_ = sensors_.process(true_encoders());
+  next_encoder_ns_ += encoder_period_ns_;
+  if (next_encoder_ns_ <= now_ns) next_encoder_ns_ = now_ns + encoder_period_ns_;  // fell behind: re-phase
   for (std::size_t i = 0; i < kNumCables; ++i) {
-    axes_[i].st.torque_applied_Nm = torque_acting_Nm(i);
-    torque_Nm(static_cast<int>(i)) = axes_[i].st.state == AxisState::kClosedLoopControl
-                                         ? axes_[i].st.torque_setpoint_Nm
-                                         : 0.0;  // the winch plant saturates itself
+    const int ii = static_cast<int>(i);
+    axes_[i].sample(reported_.motor_turns(ii), reported_.motor_turns_per_s(ii));
   }
-  // The grab starts resting on its support at home (the floor or a cradle):
-  // the support pushes up, and friction holds it sideways, until the cables
-  // carry more than its weight; after lift-off it hangs on the cables alone.
-  // (No floor after lift-off: the safety issue adds the floor and landing.)
-  bool airborne = !on_support_;
-  if (on_support_ && all_closed_loop()) {
-    const PlantTruth tr = plant_->truth();
-    const Mat34 W = structure_matrix(cable_jacobian(model_, tr.p_WG_m));
-    Vec4 cable_N;
-    for (int k = 0; k < kNumCables; ++k) {
-      cable_N(k) = std::max(0.0, tension_for_motor_torque_N(model_.winch[static_cast<std::size_t>(k)], torque_Nm(k)));
-    }
-    const double mass_kg = tr.mass_kg > 0.0 ? tr.mass_kg : model_.mass_kg;
-    const double up_N = (W * cable_N).z() + disturbance_.force_N(t_s).z() - mass_kg * model_.gravity_mps2;
-    if (up_N > 0.0) {
-      on_support_ = false;
-      airborne = true;
-    }
-  }
-  // Brakes: a fitted brake holds its drum whenever its axis is disarmed.
-  std::array<bool, kNumCables> brake{};
-  for (std::size_t i = 0; i < kNumCables; ++i)
-    brake[i] = model_.winch[i].brake && axes_[i].st.state != AxisState::kClosedLoopControl;
-  plant_->set_brakes(brake);
-  // Once lifted off its support the grab hangs on the cables (and brakes),
-  // whatever the axes do: a disarmed winch without a brake lets it fall.
-  if (airborne) {
-    if (std::isfinite(dt_s) && dt_s > 0.0) {
-      plant_->advance(t_s, dt_s, torque_Nm, disturbance_);
-      held_ = false;
-      ++counters_.plant_steps;
-    }
-  } else {
-    if (!held_) hold();
-    ++counters_.held_steps;
-  }
+  return true;
+}
 
-  // (e) Send: the delayed frames that are due, then this step's frames.
-  while (delay_count_ > 0 && delay_line_[delay_head_].release_ns <= now_ns) {
-    const Delayed& e = delay_line_[delay_head_];
-    transmit(e.axis, e.frame);
-    delay_head_ = delay_head_ + 1 == delay_line_.size() ? 0 : delay_head_ + 1;
-    --delay_count_;
-  }
+// (d) Send: the delayed frames that are due, then this step's frames.
+void SimulatedRig::send(std::int64_t now_ns, bool encoder_due) noexcept {
+  release_delayed(now_ns);
+  const EncoderSample enc = true_encoders();
+  std::array<CanFrame, OdriveAxis::kMaxFramesPerStep> out{};
   for (std::size_t i = 0; i < kNumCables; ++i) {
-    Axis& a = axes_[i];
-    if (a.st.rebooting) continue;
-    const std::uint8_t node = a.st.node_id;
-    if (now_ns >= a.next_heartbeat_ns) {
-      emit(i, odrive::encode(node, odrive::Heartbeat{a.st.active_errors, a.st.state, a.st.procedure_result, true}),
-           now_ns);
-      a.next_heartbeat_ns += heartbeat_period_ns_;
-      if (a.next_heartbeat_ns <= now_ns) a.next_heartbeat_ns = now_ns + heartbeat_period_ns_;
-    }
-    if (encoder_due) emit(i, odrive::encode(node, odrive::EncoderEstimates{a.pos_rev, a.vel_rev_per_s}), now_ns);
-    send_answers(i, now_ns);
+    const std::size_t n = axes_[i].frames_due(now_ns, encoder_due, enc.motor_turns_per_s(static_cast<int>(i)), out);
+    for (std::size_t k = 0; k < n; ++k) emit(i, out[k], now_ns);
   }
 }
 

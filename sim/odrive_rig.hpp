@@ -32,53 +32,8 @@
 // cfg.sim.sensors.command_delay_periods is NOT applied: the bus and the step
 // order are the command path.
 //
-// Axis state machine (each axis; ODrive 0.6 behaviour where it matters):
-//   boot: IDLE, no error, ControlMode POSITION_CONTROL + InputMode PASSTHROUGH
-//         (the ODrive defaults), setpoint 0, procedure_result SUCCESS.
-//   Set_Axis_State IDLE -> IDLE (procedure_result SUCCESS).
-//   Set_Axis_State CLOSED_LOOP_CONTROL ->
-//         already closed loop: no change;
-//         active error != 0: refused, stays IDLE, errors unchanged;
-//         modes not TORQUE_CONTROL + PASSTHROUGH: refused, stays IDLE, error
-//           BAD_CONFIG (active and disarm reason);
-//         else CLOSED_LOOP_CONTROL, procedure_result BUSY, watchdog fed.
-//         Every refusal sets procedure_result DISARMED and is counted.
-//   Set_Axis_State anything else: unsupported (calibration is taken as done),
-//         counted, no change.
-//   Set_Controller_Mode: recorded; any valid mode is accepted, but only
-//         TORQUE_CONTROL + PASSTHROUGH can run: in closed loop any other
-//         mode disarms with BAD_CONFIG.
-//   Set_Input_Torque: the setpoint (accepted in any state, acts only in
-//         closed loop, kept across disarm as an ODrive keeps input_torque);
-//         feeds the watchdog. NaN / inf is dropped by the codec (kNonFinite):
-//         ignored, counted in nonfinite_torque, does not feed the watchdog.
-//   Estop: IDLE, error ESTOP_REQUESTED (also when already idle).
-//   Clear_Errors: active errors := 0 (disarm_reason is kept: "the reason of
-//         the last disarm"); the state does not change.
-//   Set_Limits: recorded (velocity limit and current soft max), not applied:
-//         the rig has no motor current model.
-//   Reboot (actions reboot, save_configuration, erase_configuration): IDLE,
-//         errors, disarm reason, setpoint, modes and limits back to boot
-//         values; the node sends nothing and ignores every frame for
-//         kRebootTime_s, then sends a Heartbeat at once and resumes. Action
-//         enter_dfu_mode: unsupported, counted, ignored.
-//   RTR Get_Error / Get_Encoder_Estimates / Get_Bus_Voltage_Current /
-//         Get_Torques: answered in (d) of the same step (up to 4 answers per
-//         message, node and step). Bus voltage kBusVoltage_V; bus current =
-//         mechanical power / voltage = torque * 2 pi * turn rate / V (no
-//         losses). Torques: target = setpoint, estimate = torque acting (0
-//         unless closed loop; saturated at motor_torque_limit_Nm on the
-//         winch plant, as the plant does).
-//   Disarm (watchdog, estop, BAD_CONFIG, injected error): IDLE, the error
-//         bits ORed into active errors, disarm_reason := them,
-//         procedure_result DISARMED.
-//   Heartbeat: axis_error = active errors, axis_state, procedure_result,
-//         trajectory_done = true (no trajectory in torque mode).
-//   Frames with an undecodable payload for an axis are counted in its
-//   frames_rejected; frames for other nodes, extended ids and error frames
-//   are counted rig-wide; host-bound messages (Heartbeat, estimates, ...)
-//   seen with an axis' id are counted as unsupported. Nothing is ever
-//   answered to a rejected frame.
+// Axis state machine (each axis, ODrive 0.6 behaviour where it matters) and
+// what an axis answers: sim/odrive_axis.hpp (OdriveAxis).
 //
 // Faults (RigFaults; all off by default; times are rig time, i.e. seconds
 // since the first step(); each check happens at the start of a step):
@@ -130,6 +85,7 @@
 #include "hal/can_frame.hpp"
 #include "hal/odrive_can.hpp"
 #include "sim/disturbance.hpp"
+#include "sim/odrive_axis.hpp"
 #include "sim/plant.hpp"
 #include "sim/runner.hpp"
 #include "sim/sensors.hpp"
@@ -157,42 +113,6 @@ struct RigFaults {
   std::uint64_t seed = 0;
 };
 
-struct AxisCounters {
-  std::uint64_t frames_accepted = 0;      // decoded and applied
-  std::uint64_t frames_rejected = 0;      // for this axis but not decodable (length, value, RTR, command)
-  std::uint64_t nonfinite_torque = 0;     // Set_Input_Torque with NaN / inf: ignored
-  std::uint64_t frames_ignored = 0;       // arrived while the node was rebooting
-  std::uint64_t refused_closed_loop = 0;  // CLOSED_LOOP_CONTROL requests refused
-  std::uint64_t unsupported = 0;          // other states, DFU, host-bound messages
-  std::uint64_t rtr_answered = 0;         // answers generated
-  std::uint64_t tx_frames = 0;            // accepted by the bus (kQueued)
-  std::uint64_t tx_failed = 0;            // refused by the bus (queue full, bus-off, error)
-  std::uint64_t tx_lost_fault = 0;        // lost to frame_drop_rate or a full delay line
-  std::uint64_t tx_suppressed = 0;        // not sent: silent node or bus-off fault
-};
-
-struct AxisStatus {
-  std::uint8_t node_id = 0;
-  std::size_t bus = 0;
-  odrive::AxisState state = odrive::AxisState::kIdle;
-  std::uint32_t active_errors = 0;  // ODriveError bits
-  std::uint32_t disarm_reason = 0;  // ODriveError bits of the last disarm
-  std::uint8_t procedure_result = 0;
-  odrive::ControlMode control_mode = odrive::ControlMode::kPositionControl;
-  odrive::InputMode input_mode = odrive::InputMode::kPassthrough;
-  double torque_setpoint_Nm = 0.0;
-  double torque_applied_Nm = 0.0;         // acting on the plant in the last step
-  double velocity_limit_rev_per_s = 0.0;  // Set_Limits, recorded only
-  double current_limit_A = 0.0;           // Set_Limits, recorded only
-  bool torque_received = false;
-  double last_torque_rx_s = 0.0;  // rig time of the last good Set_Input_Torque
-  bool frame_received = false;
-  double last_rx_s = 0.0;  // rig time of the last frame addressed to this axis
-  bool rebooting = false;
-  bool encoder_frozen = false;
-  AxisCounters counters{};
-};
-
 struct RigCounters {
   std::uint64_t rx_frames = 0;       // drained from all buses
   std::uint64_t not_ours = 0;        // extended ids, error frames
@@ -205,9 +125,9 @@ struct RigCounters {
 
 class SimulatedRig {
  public:
-  static constexpr double kBusVoltage_V = 24.0;
-  static constexpr double kRebootTime_s = 0.5;
-  static constexpr std::size_t kMaxAnswersPerStep = 4;  // per message type, node and step
+  static constexpr double kBusVoltage_V = OdriveAxis::kBusVoltage_V;
+  static constexpr double kRebootTime_s = OdriveAxis::kRebootTime_s;
+  static constexpr std::size_t kMaxAnswersPerStep = OdriveAxis::kMaxAnswersPerStep;  // per message type, node and step
 
   // Start-up: validates and allocates; throws std::invalid_argument (bus
   // count != can.buses.size(), a null bus, bad drive table, periods,
@@ -233,7 +153,7 @@ class SimulatedRig {
   // True motor turns and rates (continuous across holds), before the sensor model.
   [[nodiscard]] EncoderSample true_encoders() const noexcept;
   // Axis i in cable order (i > 3 gives axis 0: no exceptions here).
-  [[nodiscard]] const AxisStatus& axis(std::size_t i) const noexcept { return axes_[i < kNumCables ? i : 0].st; }
+  [[nodiscard]] const AxisStatus& axis(std::size_t i) const noexcept { return axes_[i < kNumCables ? i : 0].status(); }
   [[nodiscard]] bool all_closed_loop() const noexcept;
   [[nodiscard]] bool held() const noexcept { return held_; }
   // Before the first step: start with the grab hanging on its cables rather
@@ -248,32 +168,27 @@ class SimulatedRig {
   [[nodiscard]] PlantKind plant_kind() const noexcept { return plant_kind_; }
 
  private:
-  struct Axis {
-    AxisStatus st{};
-    std::int64_t next_heartbeat_ns = 0;
-    std::int64_t heartbeat_phase_ns = 0;
-    std::int64_t watchdog_fed_ns = 0;
-    std::int64_t reboot_until_ns = 0;
-    std::array<std::uint8_t, 4>
-        pending{};         // RTR: Get_Error, Get_Encoder_Estimates, Get_Bus_Voltage_Current, Get_Torques
-    float pos_rev = 0.0f;  // last estimate sent (or to send)
-    float vel_rev_per_s = 0.0f;
-    bool silent = false;
-  };
   struct Delayed {
     std::int64_t release_ns = 0;
     std::size_t axis = 0;
     CanFrame frame{};
   };
 
+  // The steps of step(), in order.
+  void start(std::int64_t now_ns) noexcept;
+  void inject_faults(double t_s) noexcept;
+  void receive(std::int64_t now_ns) noexcept;
+  void axis_timers(std::int64_t now_ns) noexcept;
+  [[nodiscard]] bool sample_encoders(std::int64_t now_ns) noexcept;
+  void step_plant(double t_s, double dt_s) noexcept;
+  void send(std::int64_t now_ns, bool encoder_due) noexcept;
+
   void handle(std::size_t bus, const CanFrame& f, std::int64_t now_ns) noexcept;
-  void request_state(Axis& a, odrive::AxisState s, std::int64_t now_ns) noexcept;
-  void disarm(Axis& a, std::uint32_t error) noexcept;
-  void start_reboot(Axis& a, std::int64_t now_ns) noexcept;
+  [[nodiscard]] bool lifts_off(const Vec4& torque_Nm, double t_s) const noexcept;
   void hold() noexcept;
   void emit(std::size_t axis, const CanFrame& f, std::int64_t now_ns) noexcept;
   void transmit(std::size_t axis, const CanFrame& f) noexcept;
-  void send_answers(std::size_t axis, std::int64_t now_ns) noexcept;
+  void release_delayed(std::int64_t now_ns) noexcept;
   [[nodiscard]] double torque_acting_Nm(std::size_t axis) const noexcept;
   [[nodiscard]] double next_uniform() noexcept;
   [[nodiscard]] double rig_time_s(std::int64_t now_ns) const noexcept;
@@ -293,7 +208,7 @@ class SimulatedRig {
   std::int64_t latency_ns_;
   std::int64_t reboot_ns_;
 
-  std::array<Axis, kNumCables> axes_{};
+  std::array<OdriveAxis, kNumCables> axes_{};
   std::vector<Delayed> delay_line_;  // FIFO ring (release times are monotonic)
   std::size_t delay_head_ = 0;
   std::size_t delay_count_ = 0;

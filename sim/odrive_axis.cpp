@@ -1,0 +1,204 @@
+// OdriveAxis: one emulated ODrive axis. Behaviour: sim/odrive_axis.hpp.
+// Hot path: no allocation, no exceptions.
+#include "sim/odrive_axis.hpp"
+
+#include <numbers>
+#include <variant>
+
+namespace cdpr {
+namespace {
+
+using odrive::AxisState;
+using odrive::Cmd;
+using odrive::ControlMode;
+using odrive::DecodeStatus;
+using odrive::InputMode;
+using odrive::ODriveError;
+using odrive::ProcedureResult;
+
+constexpr std::uint32_t bits(ODriveError e) noexcept { return static_cast<std::uint32_t>(e); }
+constexpr std::uint8_t result(ProcedureResult r) noexcept { return static_cast<std::uint8_t>(r); }
+
+// The request slot of a Get_ command (OdriveAxis pending order).
+[[nodiscard]] int request_slot(Cmd c) noexcept {
+  switch (c) {
+    case Cmd::kGetError: return 0;
+    case Cmd::kGetEncoderEstimates: return 1;
+    case Cmd::kGetBusVoltageCurrent: return 2;
+    case Cmd::kGetTorques: return 3;
+    default: return -1;
+  }
+}
+
+}  // namespace
+
+void OdriveAxis::configure(std::uint8_t node_id, std::size_t bus, std::int64_t heartbeat_phase_ns,
+                           std::int64_t heartbeat_period_ns, std::int64_t reboot_ns) noexcept {
+  st_.node_id = node_id;
+  st_.bus = bus;
+  heartbeat_phase_ns_ = heartbeat_phase_ns;
+  heartbeat_period_ns_ = heartbeat_period_ns;
+  reboot_ns_ = reboot_ns;
+}
+
+void OdriveAxis::disarm(std::uint32_t error) noexcept {
+  st_.state = AxisState::kIdle;
+  st_.active_errors |= error;
+  st_.disarm_reason = error;
+  st_.procedure_result = result(ProcedureResult::kDisarmed);
+}
+
+void OdriveAxis::request_state(AxisState s, std::int64_t now_ns) noexcept {
+  switch (s) {
+    case AxisState::kIdle:
+      st_.state = AxisState::kIdle;
+      st_.procedure_result = result(ProcedureResult::kSuccess);
+      return;
+    case AxisState::kClosedLoopControl:
+      if (st_.state == AxisState::kClosedLoopControl) return;
+      if (st_.active_errors != 0) {
+        ++st_.counters.refused_closed_loop;
+        st_.procedure_result = result(ProcedureResult::kDisarmed);
+        return;
+      }
+      if (st_.control_mode != ControlMode::kTorqueControl || st_.input_mode != InputMode::kPassthrough) {
+        ++st_.counters.refused_closed_loop;
+        disarm(bits(ODriveError::kBadConfig));
+        return;
+      }
+      st_.state = AxisState::kClosedLoopControl;
+      st_.procedure_result = result(ProcedureResult::kBusy);
+      watchdog_fed_ns_ = now_ns;
+      return;
+    default: ++st_.counters.unsupported; return;
+  }
+}
+
+void OdriveAxis::start_reboot(std::int64_t now_ns) noexcept {
+  st_.rebooting = true;
+  reboot_until_ns_ = now_ns + reboot_ns_;
+  st_.state = AxisState::kIdle;
+  st_.active_errors = 0;
+  st_.disarm_reason = 0;
+  st_.procedure_result = result(ProcedureResult::kSuccess);
+  st_.control_mode = ControlMode::kPositionControl;
+  st_.input_mode = InputMode::kPassthrough;
+  st_.torque_setpoint_Nm = 0.0;
+  st_.velocity_limit_rev_per_s = 0.0;
+  st_.current_limit_A = 0.0;
+  pending_ = {};
+}
+
+void OdriveAxis::handle(const odrive::Decoded& d, std::int64_t now_ns, double rx_s) noexcept {
+  AxisCounters& c = st_.counters;
+  st_.frame_received = true;
+  st_.last_rx_s = rx_s;
+  if (st_.rebooting) {
+    ++c.frames_ignored;
+    return;
+  }
+  if (d.status != DecodeStatus::kOk) {
+    if (d.status == DecodeStatus::kNonFinite && d.cmd == Cmd::kSetInputTorque) {
+      ++c.nonfinite_torque;
+    } else {
+      ++c.frames_rejected;
+    }
+    return;
+  }
+  if (apply(d, now_ns)) {
+    ++c.frames_accepted;
+  } else {
+    ++c.unsupported;
+  }
+}
+
+// A decoded message: true when applied, false when unsupported (DFU, a Get_
+// the axis does not answer, an ODrive -> host message with our id).
+bool OdriveAxis::apply(const odrive::Decoded& d, std::int64_t now_ns) noexcept {
+  if (const auto* m = std::get_if<odrive::SetInputTorque>(&d.msg)) {
+    st_.torque_setpoint_Nm = m->torque_Nm;
+    st_.torque_received = true;
+    st_.last_torque_rx_s = st_.last_rx_s;
+    watchdog_fed_ns_ = now_ns;
+  } else if (const auto* m = std::get_if<odrive::SetAxisState>(&d.msg)) {
+    request_state(m->requested_state, now_ns);
+  } else if (const auto* m = std::get_if<odrive::SetControllerMode>(&d.msg)) {
+    st_.control_mode = m->control_mode;
+    st_.input_mode = m->input_mode;
+    const bool supported = st_.control_mode == ControlMode::kTorqueControl && st_.input_mode == InputMode::kPassthrough;
+    if (!supported && closed_loop()) disarm(bits(ODriveError::kBadConfig));
+  } else if (std::holds_alternative<odrive::Estop>(d.msg)) {
+    disarm(bits(ODriveError::kEstopRequested));
+  } else if (std::holds_alternative<odrive::ClearErrors>(d.msg)) {
+    st_.active_errors = 0;
+  } else if (const auto* m = std::get_if<odrive::SetLimits>(&d.msg)) {
+    st_.velocity_limit_rev_per_s = m->velocity_limit_rev_per_s;
+    st_.current_limit_A = m->current_limit_A;
+  } else if (const auto* m = std::get_if<odrive::Reboot>(&d.msg)) {
+    if (m->action == odrive::RebootAction::kEnterDfuMode) return false;
+    start_reboot(now_ns);
+  } else if (const auto* m = std::get_if<odrive::Request>(&d.msg)) {
+    const int slot = request_slot(m->what);
+    if (slot < 0) return false;
+    auto& n = pending_[static_cast<std::size_t>(slot)];
+    if (n < kMaxAnswersPerStep) ++n;
+  } else {
+    return false;  // Heartbeat, estimates, Get_ answers: ODrive -> host messages with our id.
+  }
+  return true;
+}
+
+void OdriveAxis::end_reboot_if_due(std::int64_t now_ns) noexcept {
+  if (st_.rebooting && now_ns >= reboot_until_ns_) {
+    st_.rebooting = false;
+    next_heartbeat_ns_ = now_ns;  // the first heartbeat right after boot
+  }
+}
+
+void OdriveAxis::check_watchdog(std::int64_t now_ns, std::int64_t timeout_ns) noexcept {
+  if (closed_loop() && now_ns - watchdog_fed_ns_ > timeout_ns) disarm(bits(ODriveError::kWatchdogTimerExpired));
+}
+
+void OdriveAxis::sample(double turns, double turns_per_s) noexcept {
+  if (st_.encoder_frozen) return;
+  pos_rev_ = static_cast<float>(turns);
+  vel_rev_per_s_ = static_cast<float>(turns_per_s);
+}
+
+CanFrame OdriveAxis::answer(std::size_t slot, double turns_per_s) const noexcept {
+  const std::uint8_t node = st_.node_id;
+  switch (slot) {
+    case 0: return odrive::encode(node, odrive::ErrorStatus{st_.active_errors, st_.disarm_reason});
+    case 1: return odrive::encode(node, odrive::EncoderEstimates{pos_rev_, vel_rev_per_s_});
+    case 2: {
+      const double omega_rad_s = 2.0 * std::numbers::pi * turns_per_s;
+      const double current_A = st_.torque_applied_Nm * omega_rad_s / kBusVoltage_V;
+      return odrive::encode(
+          node, odrive::BusVoltageCurrent{static_cast<float>(kBusVoltage_V), static_cast<float>(current_A)});
+    }
+    default:
+      return odrive::encode(
+          node, odrive::Torques{static_cast<float>(st_.torque_setpoint_Nm), static_cast<float>(st_.torque_applied_Nm)});
+  }
+}
+
+std::size_t OdriveAxis::frames_due(std::int64_t now_ns, bool encoder_due, double turns_per_s,
+                                   std::span<CanFrame, kMaxFramesPerStep> out) noexcept {
+  if (st_.rebooting) return 0;
+  std::size_t n = 0;
+  if (now_ns >= next_heartbeat_ns_) {
+    out[n++] = odrive::encode(st_.node_id, odrive::Heartbeat{st_.active_errors, st_.state, st_.procedure_result, true});
+    next_heartbeat_ns_ += heartbeat_period_ns_;
+    if (next_heartbeat_ns_ <= now_ns) next_heartbeat_ns_ = now_ns + heartbeat_period_ns_;
+  }
+  if (encoder_due) out[n++] = odrive::encode(st_.node_id, odrive::EncoderEstimates{pos_rev_, vel_rev_per_s_});
+  for (std::size_t slot = 0; slot < pending_.size(); ++slot) {
+    for (; pending_[slot] > 0; --pending_[slot]) {
+      out[n++] = answer(slot, turns_per_s);
+      ++st_.counters.rtr_answered;
+    }
+  }
+  return n;
+}
+
+}  // namespace cdpr

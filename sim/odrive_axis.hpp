@@ -1,0 +1,174 @@
+// OdriveAxis: one emulated ODrive axis (CANSimple 0.6, hal/odrive_can.hpp)
+// of the SimulatedRig (sim/odrive_rig.hpp): its state machine, the frames
+// addressed to it, its watchdog and reboot, its pending RTR requests and the
+// frames it has to send. It owns no bus, no plant and no fault: the rig
+// decodes the frames, tells the axis the time, the plant's turn rate and the
+// torque acting, and puts what the axis says on the bus (through its fault
+// injection). No allocation, no exceptions.
+//
+// Axis state machine (each axis; ODrive 0.6 behaviour where it matters):
+//   boot: IDLE, no error, ControlMode POSITION_CONTROL + InputMode PASSTHROUGH
+//         (the ODrive defaults), setpoint 0, procedure_result SUCCESS.
+//   Set_Axis_State IDLE -> IDLE (procedure_result SUCCESS).
+//   Set_Axis_State CLOSED_LOOP_CONTROL ->
+//         already closed loop: no change;
+//         active error != 0: refused, stays IDLE, errors unchanged;
+//         modes not TORQUE_CONTROL + PASSTHROUGH: refused, stays IDLE, error
+//           BAD_CONFIG (active and disarm reason);
+//         else CLOSED_LOOP_CONTROL, procedure_result BUSY, watchdog fed.
+//         Every refusal sets procedure_result DISARMED and is counted.
+//   Set_Axis_State anything else: unsupported (calibration is taken as done),
+//         counted, no change.
+//   Set_Controller_Mode: recorded; any valid mode is accepted, but only
+//         TORQUE_CONTROL + PASSTHROUGH can run: in closed loop any other
+//         mode disarms with BAD_CONFIG.
+//   Set_Input_Torque: the setpoint (accepted in any state, acts only in
+//         closed loop, kept across disarm as an ODrive keeps input_torque);
+//         feeds the watchdog. NaN / inf is dropped by the codec (kNonFinite):
+//         ignored, counted in nonfinite_torque, does not feed the watchdog.
+//   Estop: IDLE, error ESTOP_REQUESTED (also when already idle).
+//   Clear_Errors: active errors := 0 (disarm_reason is kept: "the reason of
+//         the last disarm"); the state does not change.
+//   Set_Limits: recorded (velocity limit and current soft max), not applied:
+//         the rig has no motor current model.
+//   Reboot (actions reboot, save_configuration, erase_configuration): IDLE,
+//         errors, disarm reason, setpoint, modes and limits back to boot
+//         values; the node sends nothing and ignores every frame for
+//         kRebootTime_s, then sends a Heartbeat at once and resumes. Action
+//         enter_dfu_mode: unsupported, counted, ignored.
+//   RTR Get_Error / Get_Encoder_Estimates / Get_Bus_Voltage_Current /
+//         Get_Torques: answered in (d) of the same step (up to 4 answers per
+//         message, node and step). Bus voltage kBusVoltage_V; bus current =
+//         mechanical power / voltage = torque * 2 pi * turn rate / V (no
+//         losses). Torques: target = setpoint, estimate = torque acting (0
+//         unless closed loop; saturated at motor_torque_limit_Nm on the
+//         winch plant, as the plant does).
+//   Disarm (watchdog, estop, BAD_CONFIG, injected error): IDLE, the error
+//         bits ORed into active errors, disarm_reason := them,
+//         procedure_result DISARMED.
+//   Heartbeat: axis_error = active errors, axis_state, procedure_result,
+//         trajectory_done = true (no trajectory in torque mode).
+//   Frames with an undecodable payload for an axis are counted in its
+//   frames_rejected; frames for other nodes, extended ids and error frames
+//   are counted rig-wide; host-bound messages (Heartbeat, estimates, ...)
+//   seen with an axis' id are counted as unsupported. Nothing is ever
+//   answered to a rejected frame.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "hal/can_frame.hpp"
+#include "hal/odrive_can.hpp"
+
+namespace cdpr {
+
+struct AxisCounters {
+  std::uint64_t frames_accepted = 0;      // decoded and applied
+  std::uint64_t frames_rejected = 0;      // for this axis but not decodable (length, value, RTR, command)
+  std::uint64_t nonfinite_torque = 0;     // Set_Input_Torque with NaN / inf: ignored
+  std::uint64_t frames_ignored = 0;       // arrived while the node was rebooting
+  std::uint64_t refused_closed_loop = 0;  // CLOSED_LOOP_CONTROL requests refused
+  std::uint64_t unsupported = 0;          // other states, DFU, host-bound messages
+  std::uint64_t rtr_answered = 0;         // answers generated
+  std::uint64_t tx_frames = 0;            // accepted by the bus (kQueued)
+  std::uint64_t tx_failed = 0;            // refused by the bus (queue full, bus-off, error)
+  std::uint64_t tx_lost_fault = 0;        // lost to frame_drop_rate or a full delay line
+  std::uint64_t tx_suppressed = 0;        // not sent: silent node or bus-off fault
+};
+
+struct AxisStatus {
+  std::uint8_t node_id = 0;
+  std::size_t bus = 0;
+  odrive::AxisState state = odrive::AxisState::kIdle;
+  std::uint32_t active_errors = 0;  // ODriveError bits
+  std::uint32_t disarm_reason = 0;  // ODriveError bits of the last disarm
+  std::uint8_t procedure_result = 0;
+  odrive::ControlMode control_mode = odrive::ControlMode::kPositionControl;
+  odrive::InputMode input_mode = odrive::InputMode::kPassthrough;
+  double torque_setpoint_Nm = 0.0;
+  double torque_applied_Nm = 0.0;         // acting on the plant in the last step
+  double velocity_limit_rev_per_s = 0.0;  // Set_Limits, recorded only
+  double current_limit_A = 0.0;           // Set_Limits, recorded only
+  bool torque_received = false;
+  double last_torque_rx_s = 0.0;  // rig time of the last good Set_Input_Torque
+  bool frame_received = false;
+  double last_rx_s = 0.0;  // rig time of the last frame addressed to this axis
+  bool rebooting = false;
+  bool encoder_frozen = false;
+  AxisCounters counters{};
+};
+
+class OdriveAxis {
+ public:
+  static constexpr double kBusVoltage_V = 24.0;
+  static constexpr double kRebootTime_s = 0.5;
+  static constexpr std::size_t kMaxAnswersPerStep = 4;  // per message type, node and step
+  static constexpr std::size_t kRequestSlots =
+      4;  // Get_Error, Get_Encoder_Estimates, Get_Bus_Voltage_Current, Get_Torques
+  // A heartbeat, an estimate and every answer.
+  static constexpr std::size_t kMaxFramesPerStep = 2 + kRequestSlots * kMaxAnswersPerStep;
+
+  // Start-up: the axis' node on its bus, its heartbeat phase and period, and
+  // the reboot time in the buses' clock.
+  void configure(std::uint8_t node_id, std::size_t bus, std::int64_t heartbeat_phase_ns,
+                 std::int64_t heartbeat_period_ns, std::int64_t reboot_ns) noexcept;
+  // The rig's first step: the first heartbeat is due at now_ns + the phase.
+  void start(std::int64_t now_ns) noexcept { next_heartbeat_ns_ = now_ns + heartbeat_phase_ns_; }
+
+  // A frame decoded for this axis' node on its bus (d.status != kNotOurs);
+  // rx_s: rig time of now_ns.
+  void handle(const odrive::Decoded& d, std::int64_t now_ns, double rx_s) noexcept;
+  // IDLE with the error bits ORed into the active errors (watchdog, estop,
+  // BAD_CONFIG, injected error).
+  void disarm(std::uint32_t error) noexcept;
+  // A reboot whose time is up ends: the first heartbeat is due at once.
+  void end_reboot_if_due(std::int64_t now_ns) noexcept;
+  // Closed loop without a Set_Input_Torque for more than timeout_ns: disarm.
+  void check_watchdog(std::int64_t now_ns, std::int64_t timeout_ns) noexcept;
+
+  // Fault injection: a silent node sends nothing; a frozen encoder keeps the
+  // estimate it last sent.
+  void set_silent(bool silent) noexcept { silent_ = silent; }
+  [[nodiscard]] bool silent() const noexcept { return silent_; }
+  void freeze_encoder() noexcept { st_.encoder_frozen = true; }
+  // The sensor model's output for this axis (ignored while frozen).
+  void sample(double turns, double turns_per_s) noexcept;
+
+  [[nodiscard]] bool closed_loop() const noexcept { return st_.state == odrive::AxisState::kClosedLoopControl; }
+  // The setpoint in closed loop, else 0 (before any saturation).
+  [[nodiscard]] double torque_command_Nm() const noexcept { return closed_loop() ? st_.torque_setpoint_Nm : 0.0; }
+  void set_torque_applied(double torque_Nm) noexcept { st_.torque_applied_Nm = torque_Nm; }
+
+  // This step's frames, in order: the heartbeat if due, the estimate if
+  // encoder_due, the answers to the requests received (which are consumed).
+  // turns_per_s: the true turn rate (bus current). Returns how many; none
+  // while rebooting.
+  [[nodiscard]] std::size_t frames_due(std::int64_t now_ns, bool encoder_due, double turns_per_s,
+                                       std::span<CanFrame, kMaxFramesPerStep> out) noexcept;
+
+  [[nodiscard]] const AxisStatus& status() const noexcept { return st_; }
+  [[nodiscard]] AxisCounters& counters() noexcept { return st_.counters; }
+
+ private:
+  void request_state(odrive::AxisState s, std::int64_t now_ns) noexcept;
+  void start_reboot(std::int64_t now_ns) noexcept;
+  [[nodiscard]] bool apply(const odrive::Decoded& d, std::int64_t now_ns) noexcept;
+  [[nodiscard]] CanFrame answer(std::size_t slot, double turns_per_s) const noexcept;
+
+  AxisStatus st_{};
+  std::int64_t heartbeat_period_ns_ = 1;
+  std::int64_t heartbeat_phase_ns_ = 0;
+  std::int64_t reboot_ns_ = 0;
+  std::int64_t next_heartbeat_ns_ = 0;
+  std::int64_t watchdog_fed_ns_ = 0;
+  std::int64_t reboot_until_ns_ = 0;
+  std::array<std::uint8_t, kRequestSlots> pending_{};  // RTR requests per slot, this step
+  float pos_rev_ = 0.0f;                               // last estimate sent (or to send)
+  float vel_rev_per_s_ = 0.0f;
+  bool silent_ = false;
+};
+
+}  // namespace cdpr
