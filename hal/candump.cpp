@@ -61,6 +61,164 @@ struct Out {
   }
 };
 
+// A cursor over one line and the first problem found in it. Each field's
+// reader advances i past its field, or records the problem and returns false.
+struct Scan {
+  std::string_view s;
+  std::size_t i = 0;
+  const char* error = "";
+  std::size_t at = 0;
+
+  [[nodiscard]] bool more() const noexcept { return i < s.size(); }
+  [[nodiscard]] bool next_is(char c) const noexcept { return i < s.size() && s[i] == c; }
+  [[nodiscard]] bool next_blank() const noexcept { return i < s.size() && is_blank(s[i]); }
+  [[nodiscard]] bool next_ends_field() const noexcept { return i >= s.size() || is_blank(s[i]) || is_line_end(s[i]); }
+  void skip_blanks() noexcept {
+    while (next_blank()) ++i;
+  }
+  [[nodiscard]] bool fail(const char* what, std::size_t index) noexcept {
+    error = what;
+    at = index;
+    return false;
+  }
+};
+
+// (seconds.microseconds)
+bool read_timestamp(Scan& c, std::int64_t& time_ns) noexcept {
+  if (!c.next_is('(')) return c.fail("timestamp: a candump line begins with '('", c.i);
+  ++c.i;
+  const std::size_t sec_begin = c.i;
+  std::uint64_t sec = 0;
+  while (c.more() && is_digit(c.s[c.i])) {
+    if (c.i - sec_begin >= 19) return c.fail("timestamp: too many digits of seconds", c.i);
+    sec = sec * 10 + static_cast<std::uint64_t>(c.s[c.i] - '0');
+    ++c.i;
+  }
+  if (c.i == sec_begin) return c.fail("timestamp: expected the seconds (digits) after '('", c.i);
+  if (sec > kMaxSeconds) return c.fail("timestamp: seconds out of range", sec_begin);
+  if (!c.next_is('.')) return c.fail("timestamp: expected '.' between seconds and microseconds", c.i);
+  ++c.i;
+  const std::size_t usec_begin = c.i;
+  std::uint64_t usec = 0;
+  while (c.more() && is_digit(c.s[c.i])) {
+    if (c.i - usec_begin >= 6) return c.fail("timestamp: expected exactly 6 digits of microseconds", c.i);
+    usec = usec * 10 + static_cast<std::uint64_t>(c.s[c.i] - '0');
+    ++c.i;
+  }
+  if (c.i - usec_begin != 6) return c.fail("timestamp: expected exactly 6 digits of microseconds", c.i);
+  if (!c.next_is(')')) return c.fail("timestamp: expected ')' after the microseconds", c.i);
+  ++c.i;
+  time_ns = static_cast<std::int64_t>(sec) * kNsPerS + static_cast<std::int64_t>(usec) * 1000;
+  return true;
+}
+
+// The interface name, after blanks; a frame must follow it.
+bool read_iface(Scan& c, std::string_view& iface) noexcept {
+  if (!c.next_blank()) return c.fail("expected a space and the interface name after the timestamp", c.i);
+  c.skip_blanks();
+  const std::size_t if_begin = c.i;
+  while (!c.next_ends_field()) ++c.i;
+  iface = c.s.substr(if_begin, c.i - if_begin);
+  if (iface.empty()) return c.fail("expected the interface name after the timestamp", if_begin);
+  if (!c.more() || is_line_end(c.s[c.i])) {
+    if (iface.find('#') != std::string_view::npos)
+      return c.fail("expected the interface name between the timestamp and the frame", if_begin);
+    return c.fail("expected the frame after the interface name", c.i);
+  }
+  if (iface.size() > kCandumpIfaceMaxChars)
+    return c.fail("interface name longer than 15 characters (canplayer refuses it)", if_begin);
+  if (!is_valid_candump_iface(iface)) return c.fail("interface name with a character canplayer cannot use", if_begin);
+  return true;
+}
+
+// <id>#, after blanks: 3 digits standard, 8 extended or (with the flag) error.
+bool read_id(Scan& c, CanFrame& f) noexcept {
+  if (!c.next_blank()) return c.fail("expected a space and the frame after the interface name", c.i);
+  c.skip_blanks();
+  const std::size_t id_begin = c.i;
+  std::uint64_t id = 0;
+  while (c.more() && hex_value(c.s[c.i]) >= 0) {
+    if (c.i - id_begin >= 8) return c.fail("frame: the id has more than 8 hex digits", c.i);
+    id = (id << 4) | static_cast<std::uint64_t>(hex_value(c.s[c.i]));
+    ++c.i;
+  }
+  const std::size_t id_digits = c.i - id_begin;
+  if (id_digits == 0) return c.fail("frame: expected the id in hex", id_begin);
+  if (!c.next_is('#')) {
+    if (!c.next_ends_field()) return c.fail("frame: not a hex digit in the id", c.i);
+    return c.fail("frame: expected '#' after the id", c.i);
+  }
+  if (id_digits != 3 && id_digits != 8)
+    return c.fail("frame: the id must have 3 hex digits (11-bit) or 8 (29-bit)", id_begin);
+  if (id_digits == 3) {
+    if (id > kMaxStandardId) return c.fail("frame: 3-digit (11-bit) id above 7FF", id_begin);
+    f.id = static_cast<std::uint32_t>(id);
+  } else if ((id & kCandumpErrorFlag) != 0) {
+    if (id > (kCandumpErrorFlag | kMaxExtendedId))
+      return c.fail("frame: error-frame id with flag bits above 29", id_begin);
+    f.is_error = true;
+    f.id = static_cast<std::uint32_t>(id & kMaxExtendedId);
+  } else {
+    if (id > kMaxExtendedId) return c.fail("frame: 8-digit (29-bit) id above 1FFFFFFF", id_begin);
+    f.is_extended = true;
+    f.id = static_cast<std::uint32_t>(id);
+  }
+  ++c.i;  // '#'
+  return true;
+}
+
+// R{len} after the '#'.
+bool read_rtr(Scan& c, CanFrame& f) noexcept {
+  if (f.is_error) return c.fail("frame: an error frame is never an RTR frame", c.i);
+  f.rtr = true;
+  ++c.i;
+  if (c.more() && is_digit(c.s[c.i])) {
+    if (c.s[c.i] > '8') return c.fail("frame: RTR length above 8", c.i);
+    f.dlc = static_cast<std::uint8_t>(c.s[c.i] - '0');
+    ++c.i;
+  }
+  if (c.next_is('_')) return c.fail("frame: a raw DLC suffix ('_9'..'_F') is not supported", c.i);
+  return true;
+}
+
+// 0..8 bytes of two hex digits, optionally separated by '.'.
+bool read_data_bytes(Scan& c, CanFrame& f) noexcept {
+  std::size_t bytes = 0;
+  while (!c.next_ends_field()) {
+    const std::size_t i = c.i;
+    if (c.s[i] == '.') {  // optional separator between bytes
+      ++c.i;
+      continue;
+    }
+    if (c.s[i] == '_') return c.fail("frame: a raw DLC suffix ('_9'..'_F') is not supported", i);
+    const int hi = hex_value(c.s[i]);
+    if (hi < 0) return c.fail("frame: not a hex digit in the data", i);
+    ++c.i;
+    if (c.next_ends_field() || c.next_is('.')) return c.fail("frame: odd number of hex digits in the data", i);
+    const int lo = hex_value(c.s[i + 1]);
+    if (lo < 0) return c.fail("frame: not a hex digit in the data", i + 1);
+    if (bytes == f.data.size()) return c.fail("frame: more than 8 data bytes", i);
+    f.data[bytes++] = static_cast<std::uint8_t>(hi << 4 | lo);
+    ++c.i;
+  }
+  f.dlc = static_cast<std::uint8_t>(bytes);
+  return true;
+}
+
+// What follows "<id>#": an RTR or the data; CAN FD is refused.
+bool read_data(Scan& c, CanFrame& f) noexcept {
+  if (c.next_is('#')) return c.fail("frame: CAN FD frames ('##') are not supported (Classical CAN only)", c.i);
+  if (c.next_is('R') || c.next_is('r')) return read_rtr(c, f);
+  return read_data_bytes(c, f);
+}
+
+// Only whitespace (and the line end) may follow.
+bool read_line_end(Scan& c) noexcept {
+  while (c.more() && (is_blank(c.s[c.i]) || is_line_end(c.s[c.i]))) ++c.i;
+  if (c.more()) return c.fail("unexpected text after the frame", c.i);
+  return true;
+}
+
 }  // namespace
 
 bool is_valid_candump_iface(std::string_view name) noexcept {
@@ -72,124 +230,13 @@ bool is_valid_candump_iface(std::string_view name) noexcept {
 }
 
 CandumpParse parse_candump_line(std::string_view s) noexcept {
-  std::size_t i = 0;
-  const std::size_t n = s.size();
-
-  // (seconds.microseconds)
-  if (i >= n || s[i] != '(') return fail("timestamp: a candump line begins with '('", i);
-  ++i;
-  const std::size_t sec_begin = i;
-  std::uint64_t sec = 0;
-  while (i < n && is_digit(s[i])) {
-    if (i - sec_begin >= 19) return fail("timestamp: too many digits of seconds", i);
-    sec = sec * 10 + static_cast<std::uint64_t>(s[i] - '0');
-    ++i;
-  }
-  if (i == sec_begin) return fail("timestamp: expected the seconds (digits) after '('", i);
-  if (sec > kMaxSeconds) return fail("timestamp: seconds out of range", sec_begin);
-  if (i >= n || s[i] != '.') return fail("timestamp: expected '.' between seconds and microseconds", i);
-  ++i;
-  const std::size_t usec_begin = i;
-  std::uint64_t usec = 0;
-  while (i < n && is_digit(s[i])) {
-    if (i - usec_begin >= 6) return fail("timestamp: expected exactly 6 digits of microseconds", i);
-    usec = usec * 10 + static_cast<std::uint64_t>(s[i] - '0');
-    ++i;
-  }
-  if (i - usec_begin != 6) return fail("timestamp: expected exactly 6 digits of microseconds", i);
-  if (i >= n || s[i] != ')') return fail("timestamp: expected ')' after the microseconds", i);
-  ++i;
-
-  // interface
-  if (i >= n || !is_blank(s[i])) return fail("expected a space and the interface name after the timestamp", i);
-  while (i < n && is_blank(s[i])) ++i;
-  const std::size_t if_begin = i;
-  while (i < n && !is_blank(s[i]) && !is_line_end(s[i])) ++i;
-  const std::string_view iface = s.substr(if_begin, i - if_begin);
-  if (iface.empty()) return fail("expected the interface name after the timestamp", if_begin);
-  if (i >= n || is_line_end(s[i])) {
-    if (iface.find('#') != std::string_view::npos)
-      return fail("expected the interface name between the timestamp and the frame", if_begin);
-    return fail("expected the frame after the interface name", i);
-  }
-  if (iface.size() > kCandumpIfaceMaxChars)
-    return fail("interface name longer than 15 characters (canplayer refuses it)", if_begin);
-  if (!is_valid_candump_iface(iface)) return fail("interface name with a character canplayer cannot use", if_begin);
-
-  // frame: <id>#...
-  if (i >= n || !is_blank(s[i])) return fail("expected a space and the frame after the interface name", i);
-  while (i < n && is_blank(s[i])) ++i;
-  const std::size_t id_begin = i;
-  std::uint64_t id = 0;
-  while (i < n && hex_value(s[i]) >= 0) {
-    if (i - id_begin >= 8) return fail("frame: the id has more than 8 hex digits", i);
-    id = (id << 4) | static_cast<std::uint64_t>(hex_value(s[i]));
-    ++i;
-  }
-  const std::size_t id_digits = i - id_begin;
-  if (id_digits == 0) return fail("frame: expected the id in hex", id_begin);
-  if (i >= n || s[i] != '#') {
-    if (i < n && !is_blank(s[i]) && !is_line_end(s[i])) return fail("frame: not a hex digit in the id", i);
-    return fail("frame: expected '#' after the id", i);
-  }
-  if (id_digits != 3 && id_digits != 8)
-    return fail("frame: the id must have 3 hex digits (11-bit) or 8 (29-bit)", id_begin);
+  Scan c{s};
   CandumpParse p;
-  CanFrame& f = p.entry.frame;
-  if (id_digits == 3) {
-    if (id > kMaxStandardId) return fail("frame: 3-digit (11-bit) id above 7FF", id_begin);
-    f.id = static_cast<std::uint32_t>(id);
-  } else if ((id & kCandumpErrorFlag) != 0) {
-    if (id > (kCandumpErrorFlag | kMaxExtendedId))
-      return fail("frame: error-frame id with flag bits above 29", id_begin);
-    f.is_error = true;
-    f.id = static_cast<std::uint32_t>(id & kMaxExtendedId);
-  } else {
-    if (id > kMaxExtendedId) return fail("frame: 8-digit (29-bit) id above 1FFFFFFF", id_begin);
-    f.is_extended = true;
-    f.id = static_cast<std::uint32_t>(id);
-  }
-  ++i;  // '#'
-
-  if (i < n && s[i] == '#') return fail("frame: CAN FD frames ('##') are not supported (Classical CAN only)", i);
-  if (i < n && (s[i] == 'R' || s[i] == 'r')) {
-    if (f.is_error) return fail("frame: an error frame is never an RTR frame", i);
-    f.rtr = true;
-    ++i;
-    if (i < n && is_digit(s[i])) {
-      if (s[i] > '8') return fail("frame: RTR length above 8", i);
-      f.dlc = static_cast<std::uint8_t>(s[i] - '0');
-      ++i;
-    }
-    if (i < n && s[i] == '_') return fail("frame: a raw DLC suffix ('_9'..'_F') is not supported", i);
-  } else {
-    std::size_t bytes = 0;
-    while (i < n && !is_blank(s[i]) && !is_line_end(s[i])) {
-      if (s[i] == '.') {  // optional separator between bytes
-        ++i;
-        continue;
-      }
-      if (s[i] == '_') return fail("frame: a raw DLC suffix ('_9'..'_F') is not supported", i);
-      const int hi = hex_value(s[i]);
-      if (hi < 0) return fail("frame: not a hex digit in the data", i);
-      if (i + 1 >= n || is_blank(s[i + 1]) || is_line_end(s[i + 1]) || s[i + 1] == '.')
-        return fail("frame: odd number of hex digits in the data", i);
-      const int lo = hex_value(s[i + 1]);
-      if (lo < 0) return fail("frame: not a hex digit in the data", i + 1);
-      if (bytes == f.data.size()) return fail("frame: more than 8 data bytes", i);
-      f.data[bytes++] = static_cast<std::uint8_t>(hi << 4 | lo);
-      i += 2;
-    }
-    f.dlc = static_cast<std::uint8_t>(bytes);
-  }
-
-  // Only whitespace (and the line end) may follow.
-  while (i < n && (is_blank(s[i]) || is_line_end(s[i]))) ++i;
-  if (i < n) return fail("unexpected text after the frame", i);
-
+  CandumpEntry& e = p.entry;
+  if (!read_timestamp(c, e.time_ns) || !read_iface(c, e.iface) || !read_id(c, e.frame) || !read_data(c, e.frame) ||
+      !read_line_end(c))
+    return fail(c.error, c.at);
   p.ok = true;
-  p.entry.time_ns = static_cast<std::int64_t>(sec) * kNsPerS + static_cast<std::int64_t>(usec) * 1000;
-  p.entry.iface = iface;
   return p;
 }
 
