@@ -5,10 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <stdexcept>
 #include <string>
-#include <variant>
 
 #include "control/kinematics.hpp"
 #include "control/tension_distribution.hpp"
@@ -16,16 +14,7 @@
 namespace cdpr {
 namespace {
 
-using odrive::AxisState;
-using odrive::Cmd;
-using odrive::ControlMode;
 using odrive::DecodeStatus;
-using odrive::InputMode;
-using odrive::ODriveError;
-using odrive::ProcedureResult;
-
-constexpr std::uint32_t bits(ODriveError e) noexcept { return static_cast<std::uint32_t>(e); }
-constexpr std::uint8_t result(ProcedureResult r) noexcept { return static_cast<std::uint8_t>(r); }
 
 // Longest fault latency accepted (the delay line is sized for it).
 constexpr double kMaxExtraLatency_s = 10.0;
@@ -179,7 +168,7 @@ double SimulatedRig::next_uniform() noexcept {
 
 double SimulatedRig::torque_acting_Nm(std::size_t i) const noexcept {
   const AxisStatus& st = axes_[i].status();
-  if (st.state != AxisState::kClosedLoopControl) return 0.0;
+  if (!axes_[i].closed_loop()) return 0.0;
   if (winch_plant_ != nullptr) {
     const double lim = model_.winch[i].motor_torque_limit_Nm;
     return std::clamp(st.torque_setpoint_Nm, -lim, lim);
