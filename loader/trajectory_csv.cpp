@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 #include <string_view>
 #include <system_error>
 #include <utility>
@@ -128,17 +129,85 @@ int axis_outside(const Vec3& p, const TrajectoryLimits& limits) {
   return -1;
 }
 
-}  // namespace
-
-WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::string& name,
-                                       const TrajectoryLimits& limits) {
+// The rows read so far, each waypoint with the line of its row.
+struct Rows {
   std::vector<WaypointTrajectory::Waypoint> waypoints;
-  std::vector<std::size_t> row_lines;  // the line of each waypoint's row
+  std::vector<std::size_t> lines;
+};
+
+// The fields of one content line; a line separated by something other than
+// commas fails here, before the header and field-count checks.
+std::vector<std::string_view> line_fields(std::string_view line, const std::string& name, std::size_t line_no) {
+  auto fields = split_fields(line);
+  if (fields.size() == 1 && line.find_first_of("\t; ") != std::string_view::npos) {
+    fail(name, line_no,
+         "expected 4 comma-separated fields, got 1 ('" + std::string(line) +
+             "'); separate the fields with commas, not tabs, semicolons or spaces");
+  }
+  return fields;
+}
+
+// The first content line: true if it is the header (skip it); fails if it is
+// meant as a header but is not exactly the expected one.
+bool is_header_line(const std::vector<std::string_view>& fields, std::string_view line, const std::string& name,
+                    std::size_t line_no) {
+  if (is_header(fields)) return true;
+  if (looks_like_header(fields)) {
+    fail(name, line_no, "header must be exactly 't_s,x_m,y_m,z_m' (got '" + std::string(line) + "')");
+  }
+  return false;
+}
+
+// One row's four numbers (t_s, x_m, y_m, z_m), each parsed and finite.
+std::array<double, 4> row_values(const std::vector<std::string_view>& fields, const std::string& name,
+                                 std::size_t line_no) {
+  if (fields.size() != kFieldNames.size()) {
+    fail(name, line_no, "expected 4 fields, got " + std::to_string(fields.size()));
+  }
+  std::array<double, 4> v{};
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    switch (parse_number(fields[i], v[i])) {
+      case NumStatus::kOk: break;
+      case NumStatus::kNotANumber:
+        fail(name, line_no, field_label(i) + ": '" + std::string(fields[i]) + "' is not a number");
+      case NumStatus::kOutOfRange:
+        fail(name, line_no, field_label(i) + ": '" + std::string(fields[i]) + "' is out of range");
+    }
+    if (!std::isfinite(v[i])) {
+      fail(name, line_no, field_label(i) + ": " + std::string(fields[i]) + " is not finite");
+    }
+  }
+  return v;
+}
+
+// One row against the rows before it and the workspace.
+void check_row(const Rows& rows, double t_s, const Vec3& p, const TrajectoryLimits& limits, const std::string& name,
+               std::size_t line_no) {
+  if (rows.waypoints.empty() && t_s < 0.0) {
+    // Motion starts at trajectory time 0, with the grab at the first row:
+    // a negative first time would put the reference part-way along the
+    // spline (away from that point, moving) when motion starts.
+    fail(name, line_no, "the first row's time " + num(t_s) + " s is negative; times start at 0 s or later");
+  }
+  if (!rows.waypoints.empty() && !(t_s > rows.waypoints.back().t_s)) {
+    fail(name, line_no,
+         "time " + num(t_s) + " s is not after the previous row's " + num(rows.waypoints.back().t_s) + " s (line " +
+             std::to_string(rows.lines.back()) + ")");
+  }
+  if (const int axis = axis_outside(p, limits); axis >= 0) {
+    fail(name, line_no,
+         "position " + position_text(p) + " is outside the workspace (" + axis_range_text(limits, axis) + ")");
+  }
+}
+
+// Every row of the file, each checked on its own (blank lines, '#' comments
+// and the header skipped).
+Rows read_rows(const std::string& text, const std::string& name, const TrajectoryLimits& limits) {
+  Rows rows;
   std::string_view rest(text);
   if (rest.starts_with("\xEF\xBB\xBF")) rest.remove_prefix(3);  // UTF-8 BOM
 
   std::size_t line_no = 0;
-  std::size_t prev_line_no = 0;
   bool seen_content = false;
   while (!rest.empty()) {
     const auto nl = rest.find('\n');
@@ -149,133 +218,119 @@ WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::strin
     const std::string_view line = trim(raw);
     if (line.empty() || line.front() == '#') continue;
 
-    const auto fields = split_fields(line);
-    if (fields.size() == 1 && line.find_first_of("\t; ") != std::string_view::npos) {
-      fail(name, line_no,
-           "expected 4 comma-separated fields, got 1 ('" + std::string(line) +
-               "'); separate the fields with commas, not tabs, semicolons or spaces");
-    }
+    const auto fields = line_fields(line, name, line_no);
     if (!seen_content) {
       seen_content = true;
-      if (is_header(fields)) continue;
-      if (looks_like_header(fields)) {
-        fail(name, line_no, "header must be exactly 't_s,x_m,y_m,z_m' (got '" + std::string(line) + "')");
-      }
+      if (is_header_line(fields, line, name, line_no)) continue;
     }
-    if (fields.size() != kFieldNames.size()) {
-      fail(name, line_no, "expected 4 fields, got " + std::to_string(fields.size()));
-    }
-
-    std::array<double, 4> v{};
-    for (std::size_t i = 0; i < fields.size(); ++i) {
-      switch (parse_number(fields[i], v[i])) {
-        case NumStatus::kOk: break;
-        case NumStatus::kNotANumber:
-          fail(name, line_no, field_label(i) + ": '" + std::string(fields[i]) + "' is not a number");
-        case NumStatus::kOutOfRange:
-          fail(name, line_no, field_label(i) + ": '" + std::string(fields[i]) + "' is out of range");
-      }
-      if (!std::isfinite(v[i])) {
-        fail(name, line_no, field_label(i) + ": " + std::string(fields[i]) + " is not finite");
-      }
-    }
-
+    const std::array<double, 4> v = row_values(fields, name, line_no);
     const double t_s = v[0];
     const Vec3 p(v[1], v[2], v[3]);
-    if (waypoints.empty() && t_s < 0.0) {
-      // Motion starts at trajectory time 0, with the grab at the first row:
-      // a negative first time would put the reference part-way along the
-      // spline (away from that point, moving) when motion starts.
-      fail(name, line_no, "the first row's time " + num(t_s) + " s is negative; times start at 0 s or later");
-    }
-    if (!waypoints.empty() && !(t_s > waypoints.back().t_s)) {
-      fail(name, line_no,
-           "time " + num(t_s) + " s is not after the previous row's " + num(waypoints.back().t_s) + " s (line " +
-               std::to_string(prev_line_no) + ")");
-    }
-    if (const int axis = axis_outside(p, limits); axis >= 0) {
-      fail(name, line_no,
-           "position " + position_text(p) + " is outside the workspace (" + axis_range_text(limits, axis) + ")");
-    }
-    waypoints.push_back({t_s, p});
-    row_lines.push_back(line_no);
-    prev_line_no = line_no;
+    check_row(rows, t_s, p, limits, name, line_no);
+    rows.waypoints.push_back({t_s, p});
+    rows.lines.push_back(line_no);
   }
+  return rows;
+}
 
-  if (waypoints.size() < 2) {
-    fail(name, "needs at least 2 waypoints (got " + std::to_string(waypoints.size()) + ")");
+// The whole file: enough rows, and a time span the spline check can afford.
+void check_rows(const Rows& rows, const std::string& name) {
+  if (rows.waypoints.size() < 2) {
+    fail(name, "needs at least 2 waypoints (got " + std::to_string(rows.waypoints.size()) + ")");
   }
-
-  const double t_first = waypoints.front().t_s;
-  const double t_last = waypoints.back().t_s;
-  // The check below samples every 1 ms: bound its work before it starts (a
+  const double t_first = rows.waypoints.front().t_s;
+  const double t_last = rows.waypoints.back().t_s;
+  // The spline check samples every 1 ms: bound its work before it starts (a
   // file in ms instead of s, or a stray 1e9, would take hours to check).
   if (!(t_last - t_first <= kMaxWaypointSpan_s)) {
-    fail(name, prev_line_no,
+    fail(name, rows.lines.back(),
          "the rows span " + num4(t_last - t_first) + " s (t = " + num(t_first) + " .. " + num(t_last) +
              " s), more than the " + num(kMaxWaypointSpan_s) + " s a trajectory file may last; times are in seconds");
   }
+}
+
+WaypointTrajectory build_trajectory(std::vector<WaypointTrajectory::Waypoint> waypoints, const std::string& name) {
+  try {
+    return WaypointTrajectory(std::move(waypoints));
+  } catch (const std::invalid_argument& e) {
+    fail(name, e.what());
+  }
+}
+
+// The worst value over the whole check grid, to tell how far off the file is:
+// {value, time}.
+template <typename Value>
+std::pair<double, double> peak_on_grid(const WaypointTrajectory& trajectory, double t_first, double t_last,
+                                       Value&& value) {
+  std::pair<double, double> worst{value(trajectory.sample(t_first)), t_first};
+  for (long long k = 1;; ++k) {
+    const double tk = std::min(t_first + static_cast<double>(k) * kCheckStep_s, t_last);
+    const double x = value(trajectory.sample(tk));
+    if (x > worst.first) worst = {x, tk};
+    if (tk >= t_last) break;
+  }
+  return worst;
+}
+
+// The spline check failed: name the rows around the first bad time, the value
+// there and its peak over the file.
+[[noreturn]] void fail_spline_check(const TrajectoryCheck& check, const WaypointTrajectory& trajectory,
+                                    const std::vector<double>& row_times, const std::vector<std::size_t>& row_lines,
+                                    const TrajectoryLimits& limits, const std::string& name) {
+  const double t_first = row_times.front(), t_last = row_times.back();
+  const double t = check.first_bad_time_s;
+  const TrajectorySample s = trajectory.sample(t);
+  // The rows around t: the spline segment [t_k, t_k+1] that contains it;
+  // the error names the later row's line (the one to move in time).
+  const auto after = std::upper_bound(row_times.begin(), row_times.end(), t);
+  const std::size_t k1 =
+      std::clamp<std::size_t>(static_cast<std::size_t>(after - row_times.begin()), 1, row_times.size() - 1);
+  const std::size_t line = row_lines[k1];
+  const std::string at = " at t = " + time3(t) + " s (between the rows at lines " + std::to_string(row_lines[k1 - 1]) +
+                         " and " + std::to_string(line) + ")";
+  const std::string_view reason = check.reason;
+  if (reason == "speed above limit") {
+    const auto [v, tv] =
+        peak_on_grid(trajectory, t_first, t_last, [](const TrajectorySample& q) { return q.v_WD_mps.norm(); });
+    fail(name, line,
+         "speed " + num4(s.v_WD_mps.norm()) + " m/s" + at + " exceeds max_speed_mps " + num(limits.max_speed_mps) +
+             " (peak " + num4(v) + " m/s at t = " + time3(tv) + " s); space the waypoints further apart in time");
+  }
+  if (reason == "acceleration above limit") {
+    const auto [a, ta] =
+        peak_on_grid(trajectory, t_first, t_last, [](const TrajectorySample& q) { return q.a_WD_mps2.norm(); });
+    fail(name, line,
+         "acceleration " + num4(s.a_WD_mps2.norm()) + " m/s^2" + at + " exceeds max_accel_mps2 " +
+             num(limits.max_accel_mps2) + " (peak " + num4(a) + " m/s^2 at t = " + time3(ta) +
+             " s); space the waypoints further apart in time");
+  }
+  if (reason == "outside workspace" && check.axis >= 0) {
+    const int i = check.axis;
+    const double lo = limits.workspace_min_m[i], hi = limits.workspace_max_m[i];
+    const auto [d, td] = peak_on_grid(trajectory, t_first, t_last, [&](const TrajectorySample& q) {
+      return std::max(lo - q.p_WD_m[i], q.p_WD_m[i] - hi);  // distance outside along the axis
+    });
+    fail(name, line,
+         "the spline between the waypoints leaves the workspace (" + axis_range_text(limits, i) + ")" + at +
+             " and goes up to " + num4(d) + " m outside at t = " + time3(td) +
+             " s; add waypoints or move them inwards");
+  }
+  fail(name, line, "trajectory check failed" + at + ": " + std::string(reason));
+}
+
+}  // namespace
+
+WaypointTrajectory parse_waypoints_csv(const std::string& text, const std::string& name,
+                                       const TrajectoryLimits& limits) {
+  Rows rows = read_rows(text, name, limits);
+  check_rows(rows, name);
   std::vector<double> row_times;
-  for (const auto& w : waypoints) row_times.push_back(w.t_s);
-  auto build = [&]() {
-    try {
-      return WaypointTrajectory(std::move(waypoints));
-    } catch (const std::invalid_argument& e) {
-      fail(name, e.what());
-    }
-  };
-  WaypointTrajectory trajectory = build();
+  for (const auto& w : rows.waypoints) row_times.push_back(w.t_s);
+  const double t_first = row_times.front(), t_last = row_times.back();
+  WaypointTrajectory trajectory = build_trajectory(std::move(rows.waypoints), name);
 
   const TrajectoryCheck check = check_trajectory(trajectory, limits, t_first, t_last, kCheckStep_s);
-  if (!check.ok) {
-    const double t = check.first_bad_time_s;
-    const TrajectorySample s = trajectory.sample(t);
-    // The rows around t: the spline segment [t_k, t_k+1] that contains it;
-    // the error names the later row's line (the one to move in time).
-    const auto after = std::upper_bound(row_times.begin(), row_times.end(), t);
-    const std::size_t k1 =
-        std::clamp<std::size_t>(static_cast<std::size_t>(after - row_times.begin()), 1, row_times.size() - 1);
-    const std::size_t line = row_lines[k1];
-    const std::string at = " at t = " + time3(t) + " s (between the rows at lines " +
-                           std::to_string(row_lines[k1 - 1]) + " and " + std::to_string(line) + ")";
-    const std::string_view reason = check.reason;
-    // The worst value over the whole check grid, to tell how far off the file is.
-    auto peak = [&](auto&& value) {
-      std::pair<double, double> worst{value(trajectory.sample(t_first)), t_first};
-      for (long long k = 1;; ++k) {
-        const double tk = std::min(t_first + static_cast<double>(k) * kCheckStep_s, t_last);
-        const double x = value(trajectory.sample(tk));
-        if (x > worst.first) worst = {x, tk};
-        if (tk >= t_last) break;
-      }
-      return worst;
-    };
-    if (reason == "speed above limit") {
-      const auto [v, tv] = peak([](const TrajectorySample& q) { return q.v_WD_mps.norm(); });
-      fail(name, line,
-           "speed " + num4(s.v_WD_mps.norm()) + " m/s" + at + " exceeds max_speed_mps " + num(limits.max_speed_mps) +
-               " (peak " + num4(v) + " m/s at t = " + time3(tv) + " s); space the waypoints further apart in time");
-    }
-    if (reason == "acceleration above limit") {
-      const auto [a, ta] = peak([](const TrajectorySample& q) { return q.a_WD_mps2.norm(); });
-      fail(name, line,
-           "acceleration " + num4(s.a_WD_mps2.norm()) + " m/s^2" + at + " exceeds max_accel_mps2 " +
-               num(limits.max_accel_mps2) + " (peak " + num4(a) + " m/s^2 at t = " + time3(ta) +
-               " s); space the waypoints further apart in time");
-    }
-    if (reason == "outside workspace" && check.axis >= 0) {
-      const int i = check.axis;
-      const double lo = limits.workspace_min_m[i], hi = limits.workspace_max_m[i];
-      const auto [d, td] = peak([&](const TrajectorySample& q) {
-        return std::max(lo - q.p_WD_m[i], q.p_WD_m[i] - hi);  // distance outside along the axis
-      });
-      fail(name, line,
-           "the spline between the waypoints leaves the workspace (" + axis_range_text(limits, i) + ")" + at +
-               " and goes up to " + num4(d) + " m outside at t = " + time3(td) +
-               " s; add waypoints or move them inwards");
-    }
-    fail(name, line, "trajectory check failed" + at + ": " + std::string(reason));
-  }
+  if (!check.ok) fail_spline_check(check, trajectory, row_times, rows.lines, limits, name);
   return trajectory;
 }
 
