@@ -7,6 +7,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -153,128 +154,172 @@ struct QpResult {
   int iterations;
 };
 
-// min 0.5 T^T H T - c^T T over the box, H = W^T Q W + eps I, c = W^T Q f + eps T_ref
-// (the header's objective divided by 2): primal active-set method
-// (Nocedal & Wright, Alg. 16.3) specialised to bound constraints.
-[[nodiscard]] QpResult solve_box_qp(const Mat34& W, const Vec3& f, const Vec4& T_ref, const Vec4& T_p,
-                                    const NullSpace& ns, const TensionSettings& s) noexcept {
-  const double lo = s.tension_min_N, hi = s.tension_max_N;
+// min 0.5 T^T H T - c^T T over the box lo <= T <= hi (the header's objective
+// divided by 2).
+struct BoxQp {
+  Mat4 H;
+  Vec4 c;
+  double lo, hi;
+  double pivot_tiny;  // solve_spd: pivots at or below this count as zero
+};
+
+// H = W^T Q W + eps I, c = W^T Q f + eps T_ref, Q = diag(1, 1, vertical_weight).
+[[nodiscard]] BoxQp make_box_qp(const Mat34& W, const Vec3& f, const Vec4& T_ref, const TensionSettings& s) noexcept {
+  BoxQp qp;
+  qp.lo = s.tension_min_N;
+  qp.hi = s.tension_max_N;
   const double vw = (s.vertical_weight > 0.0 && std::isfinite(s.vertical_weight)) ? s.vertical_weight : 0.0;
   const double eps = (s.regularisation > 1e-14 && std::isfinite(s.regularisation)) ? s.regularisation : 1e-14;
   const Vec3 qdiag(1.0, 1.0, vw);
   const Mat34 QW = qdiag.asDiagonal() * W;
-  const Mat4 H = W.transpose() * QW + eps * Mat4::Identity();
-  const Vec4 c = QW.transpose() * f + eps * T_ref;
-  const double pivot_tiny = 1e-13 * H.diagonal().maxCoeff();
+  qp.H = W.transpose() * QW + eps * Mat4::Identity();
+  qp.c = QW.transpose() * f + eps * T_ref;
+  qp.pivot_tiny = 1e-13 * qp.H.diagonal().maxCoeff();
+  return qp;
+}
+
+// The iterate and its working set: the bound each component is held at.
+struct ActiveSet {
+  Vec4 T;
+  std::array<Bound, kNumCables> status;
+};
+
+// Start: the clamp of the unconstrained minimiser, clamped components in
+// the working set.
+[[nodiscard]] ActiveSet clamped_start(const BoxQp& qp, const Vec4& T_unc, const Vec4& T_ref) noexcept {
+  ActiveSet w;
+  for (int i = 0; i < kNumCables; ++i) {
+    const double v = all_finite(T_unc) ? T_unc(i) : T_ref(i);
+    if (v <= qp.lo) {
+      w.T(i) = qp.lo;
+      w.status[i] = Bound::kLower;
+    } else if (v >= qp.hi) {
+      w.T(i) = qp.hi;
+      w.status[i] = Bound::kUpper;
+    } else {
+      w.T(i) = v;
+      w.status[i] = Bound::kFree;
+    }
+  }
+  return w;
+}
+
+// Minimiser over the free components, fixed ones held at their bounds, into
+// T_sub. False if that solve came out non-finite (cannot happen with finite
+// inputs).
+[[nodiscard]] bool free_minimiser(const BoxQp& qp, const ActiveSet& w, const Vec4& T_unc, Vec4& T_sub) noexcept {
+  int nfree = 0;
+  for (int i = 0; i < kNumCables; ++i) nfree += (w.status[i] == Bound::kFree) ? 1 : 0;
+  T_sub = w.T;
+  if (nfree == kNumCables) {
+    T_sub = T_unc;
+  } else if (nfree > 0) {
+    Mat4 M = qp.H;
+    Vec4 rhs = qp.c;
+    for (int j = 0; j < kNumCables; ++j) {
+      if (w.status[j] == Bound::kFree) continue;
+      rhs -= qp.H.col(j) * w.T(j);
+    }
+    for (int j = 0; j < kNumCables; ++j) {
+      if (w.status[j] == Bound::kFree) continue;
+      M.row(j).setZero();
+      M.col(j).setZero();
+      M(j, j) = 1.0;
+      rhs(j) = w.T(j);
+    }
+    T_sub = solve_spd<4>(M, rhs, qp.pivot_tiny);
+    if (!all_finite(T_sub)) return false;
+  }
+  return true;
+}
+
+// Longest step from w.T towards T_sub that stays in the box. If a free
+// component hits a bound first: take that step, add the bound to the working
+// set and return true. Otherwise return false, w unchanged.
+[[nodiscard]] bool step_to_blocking_bound(const BoxQp& qp, const Vec4& T_sub, ActiveSet& w) noexcept {
+  const double lo = qp.lo, hi = qp.hi;
+  const Vec4 p = T_sub - w.T;
+  double alpha = 1.0;
+  int block = -1;
+  Bound block_bound = Bound::kFree;
+  for (int i = 0; i < kNumCables; ++i) {
+    if (w.status[i] != Bound::kFree) continue;
+    if (p(i) < 0.0 && T_sub(i) < lo) {
+      const double a = (lo - w.T(i)) / p(i);
+      if (a < alpha) {
+        alpha = a;
+        block = i;
+        block_bound = Bound::kLower;
+      }
+    } else if (p(i) > 0.0 && T_sub(i) > hi) {
+      const double a = (hi - w.T(i)) / p(i);
+      if (a < alpha) {
+        alpha = a;
+        block = i;
+        block_bound = Bound::kUpper;
+      }
+    }
+  }
+  if (block < 0) return false;
+  alpha = std::max(alpha, 0.0);
+  for (int i = 0; i < kNumCables; ++i) {
+    if (w.status[i] == Bound::kFree) w.T(i) = clamp_box(w.T(i) + alpha * p(i), lo, hi);
+  }
+  w.T(block) = (block_bound == Bound::kLower) ? lo : hi;
+  w.status[block] = block_bound;
+  return true;
+}
+
+// KKT: multipliers of the working set are the gradient components. The
+// component whose multiplier is most violated (by more than grad_tol), or -1
+// if none is: T is optimal.
+[[nodiscard]] int bound_to_release(const BoxQp& qp, const ActiveSet& w, double grad_tol) noexcept {
+  const Vec4 g = qp.H * w.T - qp.c;
+  int release = -1;
+  double worst = grad_tol;
+  for (int i = 0; i < kNumCables; ++i) {
+    double violation = 0.0;
+    if (w.status[i] == Bound::kLower)
+      violation = -g(i);  // would decrease by raising T_i
+    else if (w.status[i] == Bound::kUpper)
+      violation = g(i);  // would decrease by lowering T_i
+    if (violation > worst) {
+      worst = violation;
+      release = i;
+    }
+  }
+  return release;
+}
+
+// Primal active-set method (Nocedal & Wright, Alg. 16.3) specialised to
+// bound constraints, on the QP of make_box_qp.
+[[nodiscard]] QpResult solve_box_qp(const Mat34& W, const Vec3& f, const Vec4& T_ref, const Vec4& T_p,
+                                    const NullSpace& ns, const TensionSettings& s) noexcept {
+  const BoxQp qp = make_box_qp(W, f, T_ref, s);
 
   // Unconstrained minimiser. Full rank W: W T = f is reachable, the eps term
   // then picks T_p + (n^T T_ref) n (up to O(eps)); solving with H directly
   // would resolve the null direction only through eps (condition ~1/eps).
   const bool analytic_free = ns.rank_full && all_finite(T_p);
-  const Vec4 T_unc = analytic_free ? Vec4(T_p + ns.n.dot(T_ref - T_p) * ns.n) : solve_spd<4>(H, c, pivot_tiny);
+  const Vec4 T_unc = analytic_free ? Vec4(T_p + ns.n.dot(T_ref - T_p) * ns.n) : solve_spd<4>(qp.H, qp.c, qp.pivot_tiny);
 
-  // Start: the clamp of the unconstrained minimiser, clamped components in
-  // the working set.
-  Vec4 T;
-  Bound status[kNumCables];
-  for (int i = 0; i < kNumCables; ++i) {
-    const double v = all_finite(T_unc) ? T_unc(i) : T_ref(i);
-    if (v <= lo) {
-      T(i) = lo;
-      status[i] = Bound::kLower;
-    } else if (v >= hi) {
-      T(i) = hi;
-      status[i] = Bound::kUpper;
-    } else {
-      T(i) = v;
-      status[i] = Bound::kFree;
-    }
-  }
-
-  const double grad_scale = H.cwiseAbs().maxCoeff() * std::max(std::fabs(lo), std::fabs(hi)) + c.cwiseAbs().maxCoeff();
+  ActiveSet w = clamped_start(qp, T_unc, T_ref);
+  const double grad_scale =
+      qp.H.cwiseAbs().maxCoeff() * std::max(std::fabs(qp.lo), std::fabs(qp.hi)) + qp.c.cwiseAbs().maxCoeff();
   const double grad_tol = 1e-14 * grad_scale;
 
   int it = 0;
   while (it < s.max_active_set_iterations) {
     ++it;
-    int nfree = 0;
-    for (int i = 0; i < kNumCables; ++i) nfree += (status[i] == Bound::kFree) ? 1 : 0;
-
-    // Minimiser over the free components, fixed ones held at their bounds.
-    Vec4 T_sub = T;
-    if (nfree == kNumCables) {
-      T_sub = T_unc;
-    } else if (nfree > 0) {
-      Mat4 M = H;
-      Vec4 rhs = c;
-      for (int j = 0; j < kNumCables; ++j) {
-        if (status[j] == Bound::kFree) continue;
-        rhs -= H.col(j) * T(j);
-      }
-      for (int j = 0; j < kNumCables; ++j) {
-        if (status[j] == Bound::kFree) continue;
-        M.row(j).setZero();
-        M.col(j).setZero();
-        M(j, j) = 1.0;
-        rhs(j) = T(j);
-      }
-      T_sub = solve_spd<4>(M, rhs, pivot_tiny);
-      if (!all_finite(T_sub)) break;  // cannot happen with finite inputs; keep T
-    }
-
-    // Longest step towards T_sub that stays in the box.
-    const Vec4 p = T_sub - T;
-    double alpha = 1.0;
-    int block = -1;
-    Bound block_bound = Bound::kFree;
-    for (int i = 0; i < kNumCables; ++i) {
-      if (status[i] != Bound::kFree) continue;
-      if (p(i) < 0.0 && T_sub(i) < lo) {
-        const double a = (lo - T(i)) / p(i);
-        if (a < alpha) {
-          alpha = a;
-          block = i;
-          block_bound = Bound::kLower;
-        }
-      } else if (p(i) > 0.0 && T_sub(i) > hi) {
-        const double a = (hi - T(i)) / p(i);
-        if (a < alpha) {
-          alpha = a;
-          block = i;
-          block_bound = Bound::kUpper;
-        }
-      }
-    }
-    if (block >= 0) {
-      alpha = std::max(alpha, 0.0);
-      for (int i = 0; i < kNumCables; ++i) {
-        if (status[i] == Bound::kFree) T(i) = clamp_box(T(i) + alpha * p(i), lo, hi);
-      }
-      T(block) = (block_bound == Bound::kLower) ? lo : hi;
-      status[block] = block_bound;
-      continue;
-    }
-    for (int i = 0; i < kNumCables; ++i) T(i) = clamp_box(T_sub(i), lo, hi);
-
-    // KKT: multipliers of the working set are the gradient components.
-    const Vec4 g = H * T - c;
-    int release = -1;
-    double worst = grad_tol;
-    for (int i = 0; i < kNumCables; ++i) {
-      double violation = 0.0;
-      if (status[i] == Bound::kLower)
-        violation = -g(i);  // would decrease by raising T_i
-      else if (status[i] == Bound::kUpper)
-        violation = g(i);  // would decrease by lowering T_i
-      if (violation > worst) {
-        worst = violation;
-        release = i;
-      }
-    }
+    Vec4 T_sub;
+    if (!free_minimiser(qp, w, T_unc, T_sub)) break;  // keep T
+    if (step_to_blocking_bound(qp, T_sub, w)) continue;
+    for (int i = 0; i < kNumCables; ++i) w.T(i) = clamp_box(T_sub(i), qp.lo, qp.hi);
+    const int release = bound_to_release(qp, w, grad_tol);
     if (release < 0) break;  // optimal
-    status[release] = Bound::kFree;
+    w.status[release] = Bound::kFree;
   }
-  return {T, it};
+  return {w.T, it};
 }
 
 }  // namespace
