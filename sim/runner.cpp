@@ -34,88 +34,97 @@ std::unique_ptr<Plant> make_plant(PlantKind kind, const RigModel& model, const S
   return std::make_unique<WinchPlant>(model, sim.model_error, sim.substep_s);
 }
 
-RunResult run_closed_loop(const RigModel& model, const ControllerGains& gains, const SimParams& sim, const Scenario& sc,
-                          const RunOptions& opt) {
-  if (!(opt.rate_hz > 0.0) || !std::isfinite(opt.rate_hz)) throw std::invalid_argument("rate must be > 0 Hz");
-  if (sc.trajectory == nullptr) throw std::invalid_argument("scenario has no trajectory");
-  const double dt_s = 1.0 / opt.rate_hz;
-  const double duration_s = opt.duration_s.value_or(sc.duration_s);
-  const double settle_s = opt.settle_s.value_or(sc.settle_s);
-  const long n_steps = static_cast<long>(std::llround(duration_s * opt.rate_hz));
+namespace {
 
-  // Before any motion: the whole reference must be finite, inside the
-  // workspace and within the speed and acceleration limits.
+const char* axis_name(int axis) noexcept { return axis == 0 ? "x" : axis == 1 ? "y" : "z"; }
+
+// Before any motion: the whole reference must be finite, inside the
+// workspace and within the speed and acceleration limits.
+void check_reference(const RigModel& model, const Scenario& sc, double duration_s) {
   const TrajectoryLimits limits{model.workspace_min_m, model.workspace_max_m, model.max_speed_mps,
                                 model.max_accel_mps2};
   const TrajectoryCheck check = check_trajectory(*sc.trajectory, limits, 0.0, duration_s, 1e-3);
-  if (!check.ok) {
-    char msg[256];
-    std::snprintf(msg, sizeof msg, "scenario %s: reference %s at t = %.3f s%s%s", sc.name.c_str(), check.reason,
-                  check.first_bad_time_s, check.axis >= 0 ? " on axis " : "",
-                  check.axis >= 0 ? (check.axis == 0   ? "x"
-                                     : check.axis == 1 ? "y"
-                                                       : "z")
-                                  : "");
-    throw std::invalid_argument(msg);
-  }
+  if (check.ok) return;
+  char msg[256];
+  std::snprintf(msg, sizeof msg, "scenario %s: reference %s at t = %.3f s%s%s", sc.name.c_str(), check.reason,
+                check.first_bad_time_s, check.axis >= 0 ? " on axis " : "",
+                check.axis >= 0 ? axis_name(check.axis) : "");
+  throw std::invalid_argument(msg);
+}
 
-  // Everything is allocated here, before the loop.
-  std::unique_ptr<Controller> controller = make_controller(opt.controller, model, gains);
-  ControlCycle cycle(model, *controller, opt.cycle);
-  std::unique_ptr<Plant> plant = make_plant(opt.plant, model, sim);
-  SensorModel sensors(model, sim.sensors, dt_s);
-  CommandDelay command_delay(sim.sensors.command_delay_periods);
-  const Disturbance disturbance(sc.disturbance);
-
-  RunResult result;
-  if (opt.keep_log) result.log.reserve(static_cast<std::size_t>(n_steps));
+// One run's objects. Everything is allocated here, before the loop; step()
+// allocates nothing (the log is reserved by the caller).
+class ClosedLoop {
+ public:
+  ClosedLoop(const RigModel& model, const ControllerGains& gains, const SimParams& sim, const Scenario& sc,
+             const RunOptions& opt, double dt_s)
+      : model_(model),
+        sc_(sc),
+        keep_log_(opt.keep_log),
+        dt_s_(dt_s),
+        controller_(make_controller(opt.controller, model, gains)),
+        cycle_(model, *controller_, opt.cycle),
+        plant_(make_plant(opt.plant, model, sim)),
+        sensors_(model, sim.sensors, dt_s),
+        command_delay_(sim.sensors.command_delay_periods),
+        disturbance_(sc.disturbance) {}
 
   // Power-up: the grab hangs at rest at the start position, carried by the
   // tensions the firmware's pretension would set; the firmware knows where it is.
-  const TensionResult hold = cycle.holding_tensions(sc.p_WG_start_m);
-  plant->reset(sc.p_WG_start_m, hold.tension_N);
-  sensors.reset(plant->encoders());
-  cycle.home(plant->encoders(), sc.p_WG_start_m);
-  command_delay.reset(motor_torques_for_tensions_Nm(model, hold.tension_N));
+  void power_up() {
+    const TensionResult hold = cycle_.holding_tensions(sc_.p_WG_start_m);
+    plant_->reset(sc_.p_WG_start_m, hold.tension_N);
+    sensors_.reset(plant_->encoders());
+    cycle_.home(plant_->encoders(), sc_.p_WG_start_m);
+    command_delay_.reset(motor_torques_for_tensions_Nm(model_, hold.tension_N));
+  }
 
-  MetricsAccumulator acc(settle_s, dt_s);
-  Metrics& m = result.metrics;
-
-  if (opt.on_loop_begin) opt.on_loop_begin(opt.hook_context);
-  const auto wall_start = std::chrono::steady_clock::now();
-  for (long k = 0; k < n_steps; ++k) {
-    const double t_s = static_cast<double>(k) * dt_s;
-    const PlantTruth before = plant->truth();
-    cycle.read(sensors.process(plant->encoders()));
-    const TrajectorySample ref = sc.trajectory->sample(t_s);
+  // Period k: sense, control, advance the plant, account. False if the plant
+  // diverged (the run stops).
+  bool step(long k, MetricsAccumulator& acc, RunResult& result) {
+    const double t_s = static_cast<double>(k) * dt_s_;
+    const PlantTruth before = plant_->truth();
+    cycle_.read(sensors_.process(plant_->encoders()));
+    const TrajectorySample ref = sc_.trajectory->sample(t_s);
 
     const auto t0 = std::chrono::steady_clock::now();
-    const Fault fault = cycle.update(ref, dt_s);
+    const Fault fault = cycle_.update(ref, dt_s_);
     const auto t1 = std::chrono::steady_clock::now();
     const double step_ns = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count());
 
-    const CycleTelemetry& tm = cycle.telemetry();
-    plant->advance(t_s, dt_s, command_delay.push(cycle.motor_torque_Nm()), disturbance);
-    const PlantTruth after = plant->truth();
+    const CycleTelemetry& tm = cycle_.telemetry();
+    plant_->advance(t_s, dt_s_, command_delay_.push(cycle_.motor_torque_Nm()), disturbance_);
+    const PlantTruth after = plant_->truth();
 
     const Vec3 d_true_N =
-        lumped_disturbance_N(model, before.p_WG_m, before.v_WG_mps, after.v_WG_mps, tm.tension_cmd_N, dt_s);
+        lumped_disturbance_N(model_, before.p_WG_m, before.v_WG_mps, after.v_WG_mps, tm.tension_cmd_N, dt_s_);
 
     const Vec3 e = before.p_WG_m - ref.p_WD_m;
     acc.add(t_s, e, before.v_WG_mps - ref.v_WD_mps, ref.v_WD_mps, tm.tension_cmd_N, tm.tension_feasible,
             fault != Fault::kNone && fault != Fault::kTensionInfeasible, tm.fk_residual_m, step_ns);
-    if (opt.keep_log) {
+    if (keep_log_) {
       result.log.push_back(LogRow{t_s, before.p_WG_m, ref.p_WD_m, before.v_WG_mps, ref.v_WD_mps, tm.tension_cmd_N,
                                   tm.law.d_hat_N, d_true_N, tm.length_m, tm.p_WG_est_m});
     }
-    if (!after.p_WG_m.allFinite() || after.p_WG_m.norm() > 100.0) {
-      m.diverged = true;
-      break;
-    }
+    return after.p_WG_m.allFinite() && !(after.p_WG_m.norm() > 100.0);
   }
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  if (opt.on_loop_end) opt.on_loop_end(opt.hook_context);
 
+ private:
+  const RigModel& model_;
+  const Scenario& sc_;
+  bool keep_log_;
+  double dt_s_;
+  std::unique_ptr<Controller> controller_;
+  ControlCycle cycle_;
+  std::unique_ptr<Plant> plant_;
+  SensorModel sensors_;
+  CommandDelay command_delay_;
+  const Disturbance disturbance_;
+};
+
+// The run's description and the accumulated measures into m (after the loop).
+void finish_metrics(const RigModel& model, const Scenario& sc, const RunOptions& opt, double duration_s,
+                    double settle_s, double wall_s, MetricsAccumulator& acc, Metrics& m) {
   m.scenario = sc.name;
   m.controller = std::string(controller_name(opt.controller));
   m.plant = plant_name(opt.plant);
@@ -126,6 +135,38 @@ RunResult run_closed_loop(const RigModel& model, const ControllerGains& gains, c
   m.tension_min_limit_N = model.tension_min_N;
   m.tension_max_limit_N = model.tension_max_N;
   if (wall_s > 0) m.realtime_factor = duration_s / wall_s;
+}
+
+}  // namespace
+
+RunResult run_closed_loop(const RigModel& model, const ControllerGains& gains, const SimParams& sim, const Scenario& sc,
+                          const RunOptions& opt) {
+  if (!(opt.rate_hz > 0.0) || !std::isfinite(opt.rate_hz)) throw std::invalid_argument("rate must be > 0 Hz");
+  if (sc.trajectory == nullptr) throw std::invalid_argument("scenario has no trajectory");
+  const double dt_s = 1.0 / opt.rate_hz;
+  const double duration_s = opt.duration_s.value_or(sc.duration_s);
+  const double settle_s = opt.settle_s.value_or(sc.settle_s);
+  const long n_steps = static_cast<long>(std::llround(duration_s * opt.rate_hz));
+  check_reference(model, sc, duration_s);
+
+  ClosedLoop loop(model, gains, sim, sc, opt, dt_s);
+  RunResult result;
+  if (opt.keep_log) result.log.reserve(static_cast<std::size_t>(n_steps));
+  loop.power_up();
+  MetricsAccumulator acc(settle_s, dt_s);
+
+  if (opt.on_loop_begin) opt.on_loop_begin(opt.hook_context);
+  const auto wall_start = std::chrono::steady_clock::now();
+  for (long k = 0; k < n_steps; ++k) {
+    if (!loop.step(k, acc, result)) {
+      result.metrics.diverged = true;
+      break;
+    }
+  }
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  if (opt.on_loop_end) opt.on_loop_end(opt.hook_context);
+
+  finish_metrics(model, sc, opt, duration_s, settle_s, wall_s, acc, result.metrics);
   return result;
 }
 
