@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 #include <stdexcept>
+#include <utility>
 #include <variant>
 
 #include "control/winch_units.hpp"
@@ -120,59 +121,162 @@ std::vector<std::size_t> map_buses(const CanConfig& can, const std::filesystem::
   return iface_of_bus;
 }
 
-}  // namespace
-
-ReplaySummary replay_candump(const FirmwareConfig& cfg, const std::filesystem::path& path, const ReplayOptions& opt,
-                             const std::function<void(const ReplayRow&)>& on_row) {
+// The evaluation period's checks (before the file is read).
+double checked_encoder_period_s(const FirmwareConfig& cfg, const ReplayOptions& opt) {
   if (!(opt.rate_hz >= 0.0) || !std::isfinite(opt.rate_hz))
     throw std::runtime_error("replay: the evaluation rate must be a positive number of Hz (or 0)");
   const double encoder_period_s = cfg.can.encoder_period_s;
   if (opt.rate_hz == 0.0 && !(encoder_period_s > 0.0))
     throw std::runtime_error("replay: can.encoder_period_s must be positive for a replay");
+  return encoder_period_s;
+}
 
-  ReplaySummary sum;
-  std::vector<std::string> names = file_interfaces(path);
-  sum.file_interfaces = names;
-  const std::vector<std::size_t> iface_of_bus = map_buses(cfg.can, path, opt, names, sum);
-
+std::array<std::unique_ptr<WinchDrive>, kNumCables> make_drives(const CanConfig& can, std::size_t n_buses) {
   std::array<std::unique_ptr<WinchDrive>, kNumCables> drives;
   for (std::size_t i = 0; i < kNumCables; ++i) {
-    const DriveConfig& d = cfg.can.drives[i];
-    if (d.bus >= iface_of_bus.size())
-      throw std::runtime_error("replay: can.drives: a drive is on a bus the config does not have");
+    const DriveConfig& d = can.drives[i];
+    if (d.bus >= n_buses) throw std::runtime_error("replay: can.drives: a drive is on a bus the config does not have");
     drives[i] = std::make_unique<WinchDrive>(d.node_id, d.bus);
   }
-  const std::unique_ptr<Controller> controller = make_controller(opt.controller, cfg.model, cfg.gains);
-  ControlCycle cycle(cfg.model, *controller, opt.cycle);
+  return drives;
+}
 
-  Vec4 tension_N = Vec4::Zero();
-  std::array<bool, kNumCables> fresh{};
-  std::int64_t last_eval_ns = 0, next_eval_ns = 0;
-  const std::int64_t fixed_period_ns = opt.rate_hz > 0.0 ? std::llround(1e9 / opt.rate_hz) : 0;
-  if (opt.rate_hz > 0.0 && fixed_period_ns <= 0) throw std::runtime_error("replay: evaluation rate too high");
+// The fixed evaluation period (0: at every complete set of estimates).
+std::int64_t fixed_period_ns_for(double rate_hz) {
+  const std::int64_t fixed_period_ns = rate_hz > 0.0 ? std::llround(1e9 / rate_hz) : 0;
+  if (rate_hz > 0.0 && fixed_period_ns <= 0) throw std::runtime_error("replay: evaluation rate too high");
+  return fixed_period_ns;
+}
 
-  auto encoders = [&drives] {
+// One replay's state: the drives, the control cycle and the counts, fed the
+// file's frames one by one (replay.hpp says what happens to each).
+class Replay {
+ public:
+  Replay(const FirmwareConfig& cfg, const std::filesystem::path& path, const ReplayOptions& opt,
+         const std::function<void(const ReplayRow&)>& on_row)
+      : cfg_(cfg),
+        opt_(opt),
+        on_row_(on_row),
+        encoder_period_s_(checked_encoder_period_s(cfg, opt)),
+        names_(file_interfaces(path)),
+        iface_of_bus_(map_buses(cfg.can, path, opt, names_, sum_)),
+        drives_(make_drives(cfg.can, iface_of_bus_.size())),
+        controller_(make_controller(opt.controller, cfg.model, cfg.gains)),
+        cycle_(cfg.model, *controller_, opt.cycle),
+        fixed_period_ns_(fixed_period_ns_for(opt.rate_hz)) {
+    sum_.file_interfaces = names_;
+  }
+
+  ReplaySummary run(const std::filesystem::path& path) {
+    CandumpFileReader reader(path);
+    CandumpEntry e;
+    while (reader.next(e)) feed(e);
+    return std::move(sum_);
+  }
+
+ private:
+  void feed(const CandumpEntry& e) {
+    ++sum_.frames;
+    if (sum_.frames == 1) sum_.first_t_s = 1e-9 * static_cast<double>(e.time_ns);
+    sum_.last_t_s = 1e-9 * static_cast<double>(e.time_ns);
+    if (sum_.homed && fixed_period_ns_ > 0) {
+      while (next_eval_ns_ < e.time_ns) {
+        evaluate(next_eval_ns_, false);
+        next_eval_ns_ += fixed_period_ns_;
+      }
+    }
+    const auto it = std::find(names_.begin(), names_.end(), e.iface);
+    const std::size_t iface = it == names_.end() ? kNoIface : static_cast<std::size_t>(it - names_.begin());
+    if (std::find(iface_of_bus_.begin(), iface_of_bus_.end(), iface) == iface_of_bus_.end()) {
+      ++sum_.frames_other_iface;
+      return;
+    }
+    const odrive::Decoded d = odrive::decode_any(e.frame);
+    const bool claimed = d.status == odrive::DecodeStatus::kOk && is_command(d.msg)
+                             ? claim_command(d, iface)
+                             : claim_received(d, iface, e.time_ns);
+    if (!claimed) ++sum_.frames_unclaimed;
+    home_or_evaluate(e.time_ns);
+  }
+
+  // Host -> drive: the commands the firmware sent (the drives' own receive
+  // path has no use for them). True if one of the drives is addressed.
+  bool claim_command(const odrive::Decoded& d, std::size_t iface) {
+    for (std::size_t i = 0; i < kNumCables; ++i) {
+      const WinchDrive& dr = *drives_[i];
+      if (dr.node_id() != d.node || iface_of_bus_[dr.bus()] != iface) continue;
+      ++sum_.frames_commands;
+      if (const auto* t = std::get_if<odrive::SetInputTorque>(&d.msg)) {
+        ++sum_.frames_torque;
+        tension_N_(static_cast<int>(i)) = tension_for_motor_torque_N(cfg_.model.winch[i], t->torque_Nm);
+      }
+      return true;
+    }
+    return false;
+  }
+
+  // Drive -> host, to the drives' receive path of the first bus on iface
+  // that claims it. True if a drive handled it.
+  bool claim_received(const odrive::Decoded& d, std::size_t iface, std::int64_t time_ns) {
+    const bool is_estimate = std::holds_alternative<odrive::EncoderEstimates>(d.msg);
+    for (std::size_t b = 0; b < iface_of_bus_.size(); ++b) {
+      if (iface_of_bus_[b] != iface) continue;
+      for (std::size_t i = 0; i < kNumCables; ++i) {
+        const std::uint64_t used = drives_[i]->status().frames_used;
+        const std::uint64_t rejected = drives_[i]->status().frames_rejected;
+        if (!drives_[i]->handle(b, d, time_ns)) continue;
+        if (drives_[i]->status().frames_rejected != rejected) ++sum_.frames_rejected;
+        if (drives_[i]->status().frames_used != used) {
+          ++sum_.frames_used;
+          if (is_estimate) fresh_[i] = true;
+        }
+        return true;
+      }
+    }
+    return false;
+  }
+
+  // After a frame: home once every drive has an encoder estimate, then (by
+  // default) evaluate at every complete set of fresh estimates.
+  void home_or_evaluate(std::int64_t time_ns) {
+    if (!sum_.homed) {
+      bool all = true;
+      for (const auto& dr : drives_) all = all && dr->status().encoder_seen;
+      if (all) {
+        // The grab is at the configured home now (docs/firmware.md).
+        cycle_.home(encoders(), cfg_.model.p_WHome);
+        sum_.homed = true;
+        sum_.home_t_s = 1e-9 * static_cast<double>(time_ns);
+        evaluate(time_ns, true);
+        next_eval_ns_ = time_ns + fixed_period_ns_;
+      }
+    } else if (fixed_period_ns_ == 0 && std::all_of(fresh_.begin(), fresh_.end(), [](bool f) { return f; })) {
+      evaluate(time_ns, false);
+    }
+  }
+
+  [[nodiscard]] EncoderSample encoders() const {
     EncoderSample s;
     for (int i = 0; i < kNumCables; ++i) {
-      s.motor_turns(i) = drives[static_cast<std::size_t>(i)]->status().motor_turns;
-      s.motor_turns_per_s(i) = drives[static_cast<std::size_t>(i)]->status().motor_turns_per_s;
+      s.motor_turns(i) = drives_[static_cast<std::size_t>(i)]->status().motor_turns;
+      s.motor_turns_per_s(i) = drives_[static_cast<std::size_t>(i)]->status().motor_turns_per_s;
     }
     return s;
-  };
-  auto evaluate = [&](std::int64_t t_ns, bool first) {
-    double dt_s;
-    if (opt.rate_hz > 0.0) {
-      dt_s = 1.0 / opt.rate_hz;
-    } else if (first) {
-      dt_s = encoder_period_s;
-    } else {
-      const double periods =
-          std::max(1.0, std::round(1e-9 * static_cast<double>(t_ns - last_eval_ns) / encoder_period_s));
-      dt_s = periods * encoder_period_s;
-    }
-    last_eval_ns = t_ns;
-    cycle.read(encoders());
-    const CycleTelemetry& tm = cycle.observe(tension_N, dt_s);
+  }
+
+  [[nodiscard]] double period_s(std::int64_t t_ns, bool first) const {
+    if (opt_.rate_hz > 0.0) return 1.0 / opt_.rate_hz;
+    if (first) return encoder_period_s_;
+    const double periods =
+        std::max(1.0, std::round(1e-9 * static_cast<double>(t_ns - last_eval_ns_) / encoder_period_s_));
+    return periods * encoder_period_s_;
+  }
+
+  void evaluate(std::int64_t t_ns, bool first) {
+    const double dt_s = period_s(t_ns, first);
+    last_eval_ns_ = t_ns;
+    cycle_.read(encoders());
+    const CycleTelemetry& tm = cycle_.observe(tension_N_, dt_s);
     ReplayRow r;
     r.t_s = 1e-9 * static_cast<double>(t_ns);
     r.length_m = tm.length_m;
@@ -181,88 +285,36 @@ ReplaySummary replay_candump(const FirmwareConfig& cfg, const std::filesystem::p
     r.fk_residual_m = tm.fk_residual_m;
     r.fk_flags = tm.fk_flags;
     r.d_hat_N = tm.law.d_hat_N;
-    r.tension_cmd_N = tension_N;
-    ++sum.evaluations;
-    sum.max_fk_residual_m = std::max(sum.max_fk_residual_m, r.fk_residual_m);
-    sum.last = r;
-    if (on_row) on_row(r);
-    fresh.fill(false);
-  };
-
-  CandumpFileReader reader(path);
-  CandumpEntry e;
-  bool any = false;
-  while (reader.next(e)) {
-    ++sum.frames;
-    if (!any) sum.first_t_s = 1e-9 * static_cast<double>(e.time_ns);
-    any = true;
-    sum.last_t_s = 1e-9 * static_cast<double>(e.time_ns);
-    if (sum.homed && fixed_period_ns > 0) {
-      while (next_eval_ns < e.time_ns) {
-        evaluate(next_eval_ns, false);
-        next_eval_ns += fixed_period_ns;
-      }
-    }
-    const auto it = std::find(names.begin(), names.end(), e.iface);
-    const std::size_t iface = it == names.end() ? kNoIface : static_cast<std::size_t>(it - names.begin());
-    bool carries_bus = false;
-    for (std::size_t b = 0; b < iface_of_bus.size(); ++b) carries_bus = carries_bus || iface_of_bus[b] == iface;
-    if (!carries_bus) {
-      ++sum.frames_other_iface;
-      continue;
-    }
-    const odrive::Decoded d = odrive::decode_any(e.frame);
-    bool claimed = false;
-    if (d.status == odrive::DecodeStatus::kOk && is_command(d.msg)) {
-      // Host -> drive: the commands the firmware sent (the drives' own
-      // receive path has no use for them).
-      for (std::size_t i = 0; i < kNumCables && !claimed; ++i) {
-        const WinchDrive& dr = *drives[i];
-        if (dr.node_id() != d.node || iface_of_bus[dr.bus()] != iface) continue;
-        claimed = true;
-        ++sum.frames_commands;
-        if (const auto* t = std::get_if<odrive::SetInputTorque>(&d.msg)) {
-          ++sum.frames_torque;
-          tension_N(static_cast<int>(i)) = tension_for_motor_torque_N(cfg.model.winch[i], t->torque_Nm);
-        }
-      }
-    } else {
-      const bool is_estimate = std::holds_alternative<odrive::EncoderEstimates>(d.msg);
-      for (std::size_t b = 0; b < iface_of_bus.size() && !claimed; ++b) {
-        if (iface_of_bus[b] != iface) continue;
-        for (std::size_t i = 0; i < kNumCables; ++i) {
-          const std::uint64_t used = drives[i]->status().frames_used;
-          const std::uint64_t rejected = drives[i]->status().frames_rejected;
-          if (drives[i]->handle(b, d, e.time_ns)) {
-            claimed = true;
-            if (drives[i]->status().frames_rejected != rejected) ++sum.frames_rejected;
-            if (drives[i]->status().frames_used != used) {
-              ++sum.frames_used;
-              if (is_estimate) fresh[i] = true;
-            }
-            break;
-          }
-        }
-      }
-    }
-    if (!claimed) ++sum.frames_unclaimed;
-
-    if (!sum.homed) {
-      bool all = true;
-      for (const auto& dr : drives) all = all && dr->status().encoder_seen;
-      if (all) {
-        // The grab is at the configured home now (docs/firmware.md).
-        cycle.home(encoders(), cfg.model.p_WHome);
-        sum.homed = true;
-        sum.home_t_s = 1e-9 * static_cast<double>(e.time_ns);
-        evaluate(e.time_ns, true);
-        next_eval_ns = e.time_ns + fixed_period_ns;
-      }
-    } else if (fixed_period_ns == 0 && std::all_of(fresh.begin(), fresh.end(), [](bool f) { return f; })) {
-      evaluate(e.time_ns, false);
-    }
+    r.tension_cmd_N = tension_N_;
+    ++sum_.evaluations;
+    sum_.max_fk_residual_m = std::max(sum_.max_fk_residual_m, r.fk_residual_m);
+    sum_.last = r;
+    if (on_row_) on_row_(r);
+    fresh_.fill(false);
   }
-  return sum;
+
+  const FirmwareConfig& cfg_;
+  const ReplayOptions& opt_;
+  const std::function<void(const ReplayRow&)>& on_row_;
+  double encoder_period_s_;
+  ReplaySummary sum_;
+  std::vector<std::string> names_;
+  std::vector<std::size_t> iface_of_bus_;
+  std::array<std::unique_ptr<WinchDrive>, kNumCables> drives_;
+  std::unique_ptr<Controller> controller_;
+  ControlCycle cycle_;
+  std::int64_t fixed_period_ns_;
+  Vec4 tension_N_ = Vec4::Zero();
+  std::array<bool, kNumCables> fresh_{};
+  std::int64_t last_eval_ns_ = 0, next_eval_ns_ = 0;
+};
+
+}  // namespace
+
+ReplaySummary replay_candump(const FirmwareConfig& cfg, const std::filesystem::path& path, const ReplayOptions& opt,
+                             const std::function<void(const ReplayRow&)>& on_row) {
+  Replay replay(cfg, path, opt, on_row);
+  return replay.run(path);
 }
 
 const char* replay_csv_header() noexcept {
