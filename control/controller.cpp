@@ -47,8 +47,10 @@ class NftsmcController final : public Controller {
     // Equivalent control cancels e'(1 + ((1+gamma)/alpha)|e|^gamma) in s'; the
     // power 2 - p/q in (0, 1) keeps it finite (non-singular) everywhere.
     const Vec3 shape = Vec3::Ones() + ((1.0 + g_.gamma) / g_.alpha) * abs_pow(e, g_.gamma);
-    const Vec3 accel_mps2 = in.reference.a_WD_mps2 - (g_.beta / pq) * sig(ed, 2.0 - pq).cwiseProduct(shape) -
-                            g_.k_switch_mps2 * sat(out.surface, g_.boundary_layer) - g_.k_linear_per_s2 * out.surface;
+    const Vec3 accel_mps2 =
+        in.reference.a_WD_mps2 -
+        (g_.beta / pq) * sig_linear_below(ed, 2.0 - pq, g_.velocity_linear_mps).cwiseProduct(shape) -
+        g_.k_switch_mps2 * sat(out.surface, g_.boundary_layer) - g_.k_linear_per_s2 * out.surface;
     out.force_N = gravity_force_N(model_) - out.d_hat_N + model_.mass_kg * accel_mps2;
     return out;
   }

@@ -25,8 +25,10 @@ enum class ControllerKind : std::uint8_t { kDoNftsmc = 0, kPaper = 1, kFtsmc = 2
 [[nodiscard]] bool parse_controller_name(std::string_view name, ControllerKind& out) noexcept;
 
 // do-nftsmc / nftsmc:  s = e + (1/alpha) sig^(1+gamma)(e) + (1/beta) sig^(p/q)(e')
-// tau = G0 - d_hat + M0 [ a_d - (beta q / p) sig^(2-p/q)(e') (1 + ((1+gamma)/alpha)|e|^gamma)
+// tau = G0 - d_hat + M0 [ a_d - (beta q / p) sig_v^(2-p/q)(e') (1 + ((1+gamma)/alpha)|e|^gamma)
 //                          - k_switch sat(s / boundary_layer) - k_linear s ]
+// sig_v^a: sig^a with its slope bounded below |e'| = velocity_linear_mps
+// (control/sig.hpp sig_linear_below; 0: the plain power, docs/derivation.md 5.1).
 struct NftsmcGains {
   double alpha = 3.0;              // > 0
   double beta = 10.0;              // > 0
@@ -37,6 +39,10 @@ struct NftsmcGains {
   double boundary_layer = 1e-3;    // phi: sat(s/phi), in units of s (m)
   double k_linear_per_s2 = 100.0;  // extra proportional reaching term on s
   double rho_kg_per_s = 20.0;      // observer gain (do-nftsmc only)
+  // Below this |e'| (m/s, per axis) the equivalent control's sig^(2-p/q)(e')
+  // is the chord through (v, v^(2-p/q)): its gain on a noisy velocity is at
+  // most (beta q/p) v^(1-p/q) instead of infinite. 0: the plain power.
+  double velocity_linear_mps = 0.0;
 };
 
 // paper: Eq. (9)-(10) as literally as can be implemented (docs/derivation.md):

@@ -78,12 +78,13 @@ template <class T, std::size_t N, std::size_t M>
   return out;
 }
 
-inline constexpr auto kNftsmcGainTable =
-    join_rows(nftsm_surface_gains<NftsmcGains>(),
-              std::array<GainSpec<NftsmcGains>, 2>{{
-                  {"k_linear_per_s2", &NftsmcGains::k_linear_per_s2, kNonNegative, log_uniform(0.1, 3000.0), "1/s^2"},
-                  {"rho_kg_per_s", &NftsmcGains::rho_kg_per_s, kNonNegative, log_uniform(0.5, 300.0), "kg/s", true},
-              }});
+inline constexpr auto kNftsmcGainTable = join_rows(
+    nftsm_surface_gains<NftsmcGains>(),
+    std::array<GainSpec<NftsmcGains>, 3>{{
+        {"k_linear_per_s2", &NftsmcGains::k_linear_per_s2, kNonNegative, log_uniform(0.1, 3000.0), "1/s^2"},
+        {"rho_kg_per_s", &NftsmcGains::rho_kg_per_s, kNonNegative, log_uniform(0.5, 300.0), "kg/s", true},
+        {"velocity_linear_mps", &NftsmcGains::velocity_linear_mps, kNonNegative, log_uniform(1e-5, 0.3), "m/s"},
+    }});
 
 inline constexpr auto kPaperGainTable =
     join_rows(nftsm_surface_gains<PaperGains>(),

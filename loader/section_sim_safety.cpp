@@ -20,7 +20,8 @@ void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams
           [&](const YAML::Node& v, const std::string& p) {
             r.map(v, p,
                   {{"mass_fraction", r.num(s.model_error.mass_fraction, gt(-1))},
-                   {"drum_radius_fraction", r.num(s.model_error.drum_radius_fraction, gt(-1))}});
+                   {"drum_radius_fraction", r.num(s.model_error.drum_radius_fraction, gt(-1))},
+                   {"cable_stiffness_fraction", r.num(s.model_error.cable_stiffness_fraction, gt(-1))}});
           }},
          {"sensors", [&](const YAML::Node& v, const std::string& p) {
             SensorParams& q = s.sensors;

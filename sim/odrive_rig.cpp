@@ -258,7 +258,7 @@ void SimulatedRig::hold() noexcept {
   Vec4 tension_N = tr.tension_N;
   if (winch_plant_ != nullptr) {
     const Vec4 l_m = winch_plant_->unstretched_length_m();
-    const double ea_N = model_.cable.axial_stiffness_N;
+    const double ea_N = winch_plant_->axial_stiffness_N();
     for (int k = 0; k < kNumCables; ++k) {
       tension_N(k) = std::max(0.0, ea_N * (tr.cable_length_m(k) - l_m(k)) / l_m(k));
     }

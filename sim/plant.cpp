@@ -38,6 +38,8 @@ void validate_common(const RigModel& model, const ModelError& err, const char* w
   require(std::isfinite(model.mass_kg) && model.mass_kg > 0.0, w + ": model.mass_kg must be > 0");
   require(std::isfinite(err.mass_fraction) && 1.0 + err.mass_fraction > 0.0,
           w + ": model_error.mass_fraction must be > -1");
+  require(std::isfinite(err.cable_stiffness_fraction) && 1.0 + err.cable_stiffness_fraction > 0.0,
+          w + ": model_error.cable_stiffness_fraction must be > -1");
   require(std::isfinite(model.gravity_mps2), w + ": model.gravity_mps2 must be finite");
   for (int i = 0; i < kNumCables; ++i) {
     const auto& wp = model.winch[static_cast<std::size_t>(i)];
@@ -133,7 +135,8 @@ IdealPlant::IdealPlant(const RigModel& model, const ModelError& err, double max_
   gravity_mps2_ = model.gravity_mps2;
   max_substep_s_ = max_substep_s;
   mass_end_kg_ = base_mass_kg_;
-  ea_N_ = model.cable.axial_stiffness_N > 0.0 ? model.cable.axial_stiffness_N : 1e5;
+  ea_N_ = (model.cable.axial_stiffness_N > 0.0 ? model.cable.axial_stiffness_N : 1e5) *
+          (1.0 + err.cable_stiffness_fraction);
   cable_damping_ratio_ = model.cable.damping_ratio >= 0.0 ? model.cable.damping_ratio : 0.05;
 }
 
@@ -274,7 +277,7 @@ WinchPlant::WinchPlant(const RigModel& model, const ModelError& err, double subs
     friction_Nms_(i) = w.viscous_friction_Nms;
     turns_per_rad_(i) = w.direction * w.gear_ratio / (2.0 * std::numbers::pi);
   }
-  ea_N_ = model.cable.axial_stiffness_N;
+  ea_N_ = model.cable.axial_stiffness_N * (1.0 + err.cable_stiffness_fraction);
   damping_coef_ = 2.0 * model.cable.damping_ratio * std::sqrt(ea_N_);
   base_mass_kg_ = model.mass_kg * (1.0 + err.mass_fraction);
   gravity_mps2_ = model.gravity_mps2;

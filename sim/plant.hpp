@@ -169,6 +169,8 @@ class WinchPlant final : public Plant {
   [[nodiscard]] Vec4 drum_rate_rad_s() const noexcept { return x_.segment<4>(10); }
   // Unstretched cable lengths l_i = l0_i + r_i psi_i.
   [[nodiscard]] Vec4 unstretched_length_m() const noexcept;
+  // The true cable EA (the model's, changed by model_error.cable_stiffness_fraction).
+  [[nodiscard]] double axial_stiffness_N() const noexcept { return ea_N_; }
 
  private:
   using State = Eigen::Matrix<double, 14, 1>;  // q (3), v (3), psi (4), omega (4)

@@ -24,7 +24,8 @@ struct Scenario {
 };
 
 // Names: paper, paper-smooth, payload, hold; tuning only: tune-lissajous,
-// tune-steps, tune-recovery.
+// tune-steps, tune-recovery (the paper rig's), tune-box-lissajous,
+// tune-box-steps (any rig: scaled to its workspace box and limits).
 // Throws std::invalid_argument on an unknown name (listing the known ones).
 [[nodiscard]] Scenario make_scenario(const std::string& name, const RigModel& model);
 

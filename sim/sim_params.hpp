@@ -10,6 +10,9 @@ namespace cdpr {
 struct ModelError {
   double mass_fraction = 0.0;         // true mass = model mass * (1 + mass_fraction)
   double drum_radius_fraction = 0.0;  // true drum radius = nominal * (1 + fraction) (winch plant)
+  // true cable EA = cable.axial_stiffness_N * (1 + fraction), the damping
+  // ratio kept (the robustness cases of `winchsim tune`: +-30 %)
+  double cable_stiffness_fraction = 0.0;
 };
 
 // Sensor path of the simulated rig (applies to every plant).

@@ -205,5 +205,48 @@ TEST(Sig, IsTheRealOddRootForNegativeArguments) {
   EXPECT_EQ(sat(-0.5, 0.0), -1.0);
 }
 
+TEST(Sig, LinearBelowBoundsTheSlopeAndEqualsThePowerAboveIt) {
+  const double a = 0.6, eps = 0.01;
+  EXPECT_EQ(sig_linear_below(0.5, a, eps), sig(0.5, a));
+  EXPECT_EQ(sig_linear_below(-0.02, a, eps), sig(-0.02, a));
+  EXPECT_NEAR(sig_linear_below(eps, a, eps), std::pow(eps, a), 1e-15);  // continuous at eps
+  EXPECT_NEAR(sig_linear_below(0.5 * eps, a, eps), 0.5 * std::pow(eps, a), 1e-15);
+  EXPECT_NEAR(sig_linear_below(-0.25 * eps, a, eps), -0.25 * std::pow(eps, a), 1e-15);
+  EXPECT_EQ(sig_linear_below(0.0, a, eps), 0.0);
+  // Slope near 0: eps^(a-1) (the plain power's grows without bound).
+  const double h = 1e-9;
+  EXPECT_NEAR(sig_linear_below(h, a, eps) / h, std::pow(eps, a - 1.0), 1e-9);
+  EXPECT_GT(sig(h, a) / h, 100.0 * std::pow(eps, a - 1.0));
+  // eps = 0: the plain power.
+  EXPECT_EQ(sig_linear_below(1e-7, a, 0.0), sig(1e-7, a));
+}
+
+TEST(DoNftsmc, VelocityLinearZoneBoundsTheGainOnASmallVelocityError) {
+  // A velocity error of 1 um/s at e = 0: the plain law answers with
+  // (beta q/p) (1e-6)^(2-p/q) per unit mass, a gain of about 1800 1/s for the
+  // defaults; below velocity_linear_mps the answer is the chord's, at most
+  // (beta q/p) v_lin^(1-p/q) per m/s.
+  ControllerGains plain, linear;
+  linear.do_nftsmc.velocity_linear_mps = 0.1;
+  plain.do_nftsmc.k_switch_mps2 = linear.do_nftsmc.k_switch_mps2 = 0.0;
+  plain.do_nftsmc.k_linear_per_s2 = linear.do_nftsmc.k_linear_per_s2 = 0.0;
+  plain.do_nftsmc.rho_kg_per_s = linear.do_nftsmc.rho_kg_per_s = 0.0;
+  const RigModel model = paper_rig();
+  ControlInput in;
+  in.reference.p_WD_m = Vec3(0.0, 0.0, 1.0);
+  in.p_WG_m = in.reference.p_WD_m;
+  in.v_WG_mps = Vec3(1e-6, 0.0, 0.0);
+  const NftsmcGains& g = linear.do_nftsmc;
+  const double pq = g.p / g.q;
+  auto gain_per_s = [&](const ControllerGains& gains) {
+    auto c = make_controller(ControllerKind::kDoNftsmc, model, gains);
+    c->reset(in);
+    return -c->compute(in).force_N.x() / model.mass_kg / in.v_WG_mps.x();
+  };
+  EXPECT_NEAR(gain_per_s(linear), (g.beta / pq) * std::pow(0.1, 1.0 - pq), 1e-6);
+  EXPECT_NEAR(gain_per_s(plain), (g.beta / pq) * std::pow(1e-6, 1.0 - pq), 1.0);
+  EXPECT_GT(gain_per_s(plain), 50.0 * gain_per_s(linear));
+}
+
 }  // namespace
 }  // namespace cdpr

@@ -78,6 +78,7 @@ void expect_sim_equal(const SimParams& a, const SimParams& b) {
   EXPECT_EQ(a.substep_s, b.substep_s);
   EXPECT_EQ(a.model_error.mass_fraction, b.model_error.mass_fraction);
   EXPECT_EQ(a.model_error.drum_radius_fraction, b.model_error.drum_radius_fraction);
+  EXPECT_EQ(a.model_error.cable_stiffness_fraction, b.model_error.cable_stiffness_fraction);
   EXPECT_EQ(a.sensors.quantise_encoders, b.sensors.quantise_encoders);
   EXPECT_EQ(a.sensors.encoder_pll_bandwidth_rad_s, b.sensors.encoder_pll_bandwidth_rad_s);
   EXPECT_EQ(a.sensors.measurement_delay_periods, b.sensors.measurement_delay_periods);
@@ -597,6 +598,8 @@ std::vector<BadCase> bad_cases() {
        "expected true or false (got maybe)"},
       {"MassFractionMinusOne", plus("sim: {model_error: {mass_fraction: -1}}\n"), "sim.model_error.mass_fraction",
        "must be > -1"},
+      {"StiffnessFractionMinusOne", plus("sim: {model_error: {cable_stiffness_fraction: -1}}\n"),
+       "sim.model_error.cable_stiffness_fraction", "must be > -1"},
       // CAN.
       {"CanNotAMap", plus("can: 5\n"), "can", "expected a map (got 5)"},
       {"CanUnknownKey", plus("can: {bitrate_bps: 1000000}\n"), "can.bitrate_bps", "unknown key"},

@@ -48,9 +48,9 @@ TEST(GainsWriter, DefaultGainsAreWrittenInTableOrderWithShortNumbers) {
   EXPECT_EQ(gains_yaml(ControllerGains{}),
             "controllers:\n"
             "  do-nftsmc:\n    alpha: 3\n    beta: 10\n    gamma: 0.5\n    p: 7\n    q: 5\n    k_switch_mps2: 2\n"
-            "    boundary_layer: 0.001\n    k_linear_per_s2: 100\n    rho_kg_per_s: 20\n"
+            "    boundary_layer: 0.001\n    k_linear_per_s2: 100\n    rho_kg_per_s: 20\n    velocity_linear_mps: 0\n"
             "  nftsmc:\n    alpha: 3\n    beta: 10\n    gamma: 0.5\n    p: 7\n    q: 5\n    k_switch_mps2: 2\n"
-            "    boundary_layer: 0.001\n    k_linear_per_s2: 100\n"
+            "    boundary_layer: 0.001\n    k_linear_per_s2: 100\n    velocity_linear_mps: 0\n"
             "  paper:\n    alpha: 3\n    beta: 1000\n    gamma: 0.5\n    p: 7\n    q: 5\n    k_switch_mps2: 1000\n"
             "    boundary_layer: 0.01\n    xi_floor_mps: 0.001\n    rho_kg_per_s: 0.5\n"
             "  ftsmc:\n    a_per_s: 5\n    b: 5\n    p: 7\n    q: 5\n    k_switch_mps2: 1\n    boundary_layer: 0.01\n"

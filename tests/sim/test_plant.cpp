@@ -460,6 +460,27 @@ TEST(WinchPlant, MotorTurnsMapToPayOutWithTheNominalRadiusUnderADrumRadiusError)
   }
 }
 
+TEST(WinchPlant, CableStiffnessErrorChangesTheStretchAtTheSameTension) {
+  // T = EA_true (L - l0) / l0: with EA 30 % lower the cables start 1/0.7
+  // times as stretched for the same holding tensions, and carry them.
+  const RigModel m = mixed_winch_rig();
+  const Vec4 t0 = gravity_holding_tension_N(m, kCentre_m, m.mass_kg);
+  ModelError soft;
+  soft.cable_stiffness_fraction = -0.3;
+  WinchPlant nominal(m, {}, 2e-4), weak(m, soft, 2e-4);
+  nominal.reset(kCentre_m, t0);
+  weak.reset(kCentre_m, t0);
+  EXPECT_NEAR(weak.axial_stiffness_N(), 0.7 * m.cable.axial_stiffness_N, 1e-9);
+  const Vec4 len = nominal.truth().cable_length_m;
+  for (int i = 0; i < kNumCables; ++i) {
+    const double stretch_nominal = len(i) - nominal.unstretched_length_m()(i);
+    const double stretch_weak = len(i) - weak.unstretched_length_m()(i);
+    EXPECT_GT(stretch_nominal, 0.0) << i;
+    EXPECT_NEAR(stretch_weak / stretch_nominal, 1.0 / 0.7, 1e-3) << i;
+    EXPECT_NEAR(weak.truth().tension_N(i), t0(i), 1e-9 * t0(i) + 1e-9) << i;
+  }
+}
+
 TEST(Plants, AdvanceEncodersTruthSensorsAndDisturbanceDoNotAllocate) {
   const RigModel m = mixed_winch_rig();
   DisturbanceParams dp = DisturbanceParams::paper();
@@ -500,6 +521,9 @@ TEST(WinchPlant, ConstructorRejectsInvalidParameters) {
   EXPECT_THROW(WinchPlant(m, {}, -1.0), std::invalid_argument);
   ModelError err;
   err.drum_radius_fraction = -1.5;
+  EXPECT_THROW(WinchPlant(m, err, 2e-4), std::invalid_argument);
+  err = ModelError{};
+  err.cable_stiffness_fraction = -1.0;
   EXPECT_THROW(WinchPlant(m, err, 2e-4), std::invalid_argument);
   m.cable.axial_stiffness_N = 0.0;
   EXPECT_THROW(WinchPlant(m, {}, 2e-4), std::invalid_argument);

@@ -34,6 +34,26 @@ TEST(ShippedScenarios, EveryNamedScenarioPassesVerificationOnThePaperRig) {
   }
 }
 
+TEST(ShippedScenarios, BoxTuningScenariosPassVerificationOnTheRealisticRig) {
+  // tune-box-* are scaled to each rig's workspace and limits: they must be
+  // references the rig accepts (the tuner never sees a refused one).
+  const RigConfig cfg = load_rig_config(kSource / "config/realistic.yaml");
+  for (const char* name : {"tune-box-lissajous", "tune-box-steps"}) {
+    SCOPED_TRACE(name);
+    const Scenario sc = make_scenario(name, cfg.model);
+    const TrajectoryVerdict v = verify(cfg.model, sc);
+    EXPECT_TRUE(v.ok) << v.message;
+    EXPECT_GT(v.min_tension_N, cfg.model.tension_min_N);
+  }
+}
+
+TEST(ShippedScenarios, CornersCsvPassesVerificationOnTheRealisticRig) {
+  const RigConfig cfg = load_rig_config(kSource / "config/realistic.yaml");
+  const Scenario sc = choose_scenario("csv", cfg.model, kSource / "config/trajectories/realistic_corners.csv");
+  const TrajectoryVerdict v = verify(cfg.model, sc);
+  EXPECT_TRUE(v.ok) << v.message;
+}
+
 TEST(ShippedScenarios, PaperReferencesStayWellInsideTheTensionBoundsOfThePaperRig) {
   const RigConfig cfg = load_rig_config(kSource / "config/paper.yaml");
   for (const char* name : {"paper", "paper-smooth"}) {
