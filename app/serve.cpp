@@ -23,7 +23,7 @@ ServeResult serve_rig(const RigConfig& cfg, const std::vector<std::string>& ifac
   if (!opt.truth_log.empty()) {
     log = std::fopen(opt.truth_log.c_str(), "w");
     if (log == nullptr) throw std::runtime_error(opt.truth_log + ": cannot open for writing");
-    std::fprintf(log, "mono_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,held\n");
+    std::fprintf(log, "mono_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,held,Tt1_N,Tt2_N,Tt3_N,Tt4_N\n");
   }
   MonotonicClock clock;
   const std::int64_t dt_ns = static_cast<std::int64_t>(std::llround(1e9 / opt.rate_hz));
@@ -41,8 +41,9 @@ ServeResult serve_rig(const RigConfig& cfg, const std::vector<std::string>& ifac
     ++res.steps;
     if (log != nullptr) {  // every rig step; buffered stdio
       const PlantTruth t = rig.truth();
-      std::fprintf(log, "%.9f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d\n", 1e-9 * static_cast<double>(now), t.p_WG_m.x(),
-                   t.p_WG_m.y(), t.p_WG_m.z(), t.v_WG_mps.x(), t.v_WG_mps.y(), t.v_WG_mps.z(), rig.held() ? 1 : 0);
+      std::fprintf(log, "%.9f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d,%.9g,%.9g,%.9g,%.9g\n", 1e-9 * static_cast<double>(now),
+                   t.p_WG_m.x(), t.p_WG_m.y(), t.p_WG_m.z(), t.v_WG_mps.x(), t.v_WG_mps.y(), t.v_WG_mps.z(),
+                   rig.held() ? 1 : 0, t.tension_N(0), t.tension_N(1), t.tension_N(2), t.tension_N(3));
     }
     deadline += dt_ns;
     if (clock.now_ns() > deadline + 100 * dt_ns) deadline = clock.now_ns() + dt_ns;  // far behind: re-phase

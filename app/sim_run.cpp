@@ -70,7 +70,9 @@ FirmwareSimRun::FirmwareSimRun(const RigConfig& config, const Scenario& sc, cons
       dt_s_(1.0 / fs_.rate_hz),
       dt_ns_(static_cast<std::int64_t>(std::llround(dt_s_ * 1e9))),
       t0_ns_(0),
-      acc_(opt.settle_s, dt_s_) {
+      acc_(opt.settle_s, dt_s_, tension_samples_per_period(dt_s_),
+           tension_store_capacity(opt.firmware.tracking_duration_s - opt.settle_s, dt_s_,
+                                  tension_samples_per_period(dt_s_))) {
   // The firmware assumes the grab at the configured home at power-up; in
   // simulation that is where the scenario starts it.
   cfg_.model.p_WHome = sc.p_WG_start_m;
@@ -87,6 +89,7 @@ FirmwareSimRun::FirmwareSimRun(const RigConfig& config, const Scenario& sc, cons
   rig_cfg.model.p_WHome = sc.p_WG_start_m;
   rig_ = std::make_unique<SimulatedRig>(rig_cfg.model, rig_cfg.can, rig_cfg.sim, opt.plant, rig_buses_, opt.faults,
                                         sc.disturbance, sc.p_WG_start_m);
+  rig_->set_tension_samples_per_step(tension_samples_per_period(dt_s_));
   std::vector<CanBus*> fw_view = fw_buses_;  // what the firmware is given
   if (opt.wrap_bus != nullptr)
     for (std::size_t b = 0; b < fw_view.size(); ++b)
@@ -195,6 +198,8 @@ bool FirmwareSimRun::record(const Period& p) {
     row.truth.v_WG_mps = {v_mid.x(), v_mid.y(), v_mid.z()};
     row.truth.d_true_N = {d_true_N.x(), d_true_N.y(), d_true_N.z()};
     row.truth.held = rig_->held();
+    const Vec4& tt = rig_->tension_samples_N().front();
+    row.truth.tension_N = {tt(0), tt(1), tt(2), tt(3)};
     if (!opt_.log_sink(opt_.log_context, row)) ++res_.log_rows_dropped;
   }
   if (fw_->state() == FirmwareState::kTracking && p.prev != FirmwareState::kTracking) {
@@ -211,10 +216,12 @@ bool FirmwareSimRun::record(const Period& p) {
              tm.cycle.tension_feasible, tm.cycle.fault != Fault::kNone && tm.cycle.fault != Fault::kTensionInfeasible,
              tm.cycle.fk_residual_m,
              std::nullopt);  // the firmware's step is not timed here
+    acc_.add_tension_samples(tm.tracking_t_s, tm.cycle.tension_cmd_N, rig_->tension_samples_N());
   }
   if (opt_.keep_log && res_.log.size() < res_.log.capacity()) {
     res_.log.push_back(LogRow{tm.tracking_t_s, p_mid, ref.p_WD_m, v_mid, ref.v_WD_mps, tm.cycle.tension_cmd_N,
-                              tm.cycle.law.d_hat_N, d_true_N, tm.cycle.length_m, tm.cycle.p_WG_est_m});
+                              rig_->tension_samples_N().front(), tm.cycle.law.d_hat_N, d_true_N, tm.cycle.length_m,
+                              tm.cycle.p_WG_est_m});
   }
   if (!p.after.p_WG_m.allFinite() || p.after.p_WG_m.norm() > 100.0) {
     res_.metrics.diverged = true;

@@ -49,13 +49,23 @@ FirmwareLogRow make_firmware_log_row(const FirmwareTelemetry& tm, std::uint64_t 
   return r;
 }
 
+// The firmware's columns in two parts, so that winchctl --sim's log can put
+// the true tensions right after the commanded ones.
+constexpr const char* kFirmwareHeaderHead =
+    "k,mono_s,fw_t_s,t_s,state,fault,xd_m,yd_m,zd_m,vxd_mps,vyd_mps,vzd_mps,xe_m,ye_m,ze_m,"
+    "vxe_mps,vye_mps,vze_mps,dhx_N,dhy_N,dhz_N,T1_N,T2_N,T3_N,T4_N";
+constexpr const char* kFirmwareHeaderTail =
+    "tau1_Nm,tau2_Nm,tau3_Nm,tau4_Nm,L1_m,L2_m,L3_m,L4_m,fk_residual_m,feasible,overran,wake_us,rx_to_tx_us";
+
 const char* firmware_log_header() noexcept {
-  return "k,mono_s,fw_t_s,t_s,state,fault,xd_m,yd_m,zd_m,vxd_mps,vyd_mps,vzd_mps,xe_m,ye_m,ze_m,"
-         "vxe_mps,vye_mps,vze_mps,dhx_N,dhy_N,dhz_N,T1_N,T2_N,T3_N,T4_N,tau1_Nm,tau2_Nm,tau3_Nm,tau4_Nm,"
-         "L1_m,L2_m,L3_m,L4_m,fk_residual_m,feasible,overran,wake_us,rx_to_tx_us";
+  static const std::string h = std::string(kFirmwareHeaderHead) + "," + kFirmwareHeaderTail;
+  return h.c_str();
 }
 
-void write_firmware_log_row(std::FILE* f, const FirmwareLogRow& r) {
+namespace {
+
+// Through T4_N.
+void write_firmware_head(std::FILE* f, const FirmwareLogRow& r) {
   const std::string_view state = firmware_state_name(static_cast<FirmwareState>(r.state));
   const std::string_view fault = firmware_fault_name(static_cast<FirmwareFault>(r.fault));
   std::fprintf(f, "%llu,%.9f,%.6f,%.6f,%.*s,%.*s", static_cast<unsigned long long>(r.k), r.mono_s, r.fw_t_s, r.t_s,
@@ -66,20 +76,33 @@ void write_firmware_log_row(std::FILE* f, const FirmwareLogRow& r) {
   put(f, r.v_WG_est_mps);
   put(f, r.d_hat_N);
   put(f, r.tension_cmd_N);
+}
+
+// From tau1_Nm on.
+void write_firmware_tail(std::FILE* f, const FirmwareLogRow& r) {
   put(f, r.torque_cmd_Nm);
   put(f, r.length_m);
   std::fprintf(f, ",%.9g,%d,%d,%.3f,%.3f", r.fk_residual_m, r.tension_feasible ? 1 : 0, r.overran ? 1 : 0, r.wake_us,
                r.rx_to_tx_us);
 }
 
+}  // namespace
+
+void write_firmware_log_row(std::FILE* f, const FirmwareLogRow& r) {
+  write_firmware_head(f, r);
+  write_firmware_tail(f, r);
+}
+
 const char* sim_log_header() noexcept {
-  static const std::string h =
-      std::string(firmware_log_header()) + ",x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,dx_N,dy_N,dz_N,held";
+  static const std::string h = std::string(kFirmwareHeaderHead) + ",Tt1_N,Tt2_N,Tt3_N,Tt4_N," + kFirmwareHeaderTail +
+                               ",x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,dx_N,dy_N,dz_N,held";
   return h.c_str();
 }
 
 void write_sim_log_row(std::FILE* f, const SimLogRow& r) {
-  write_firmware_log_row(f, r.fw);
+  write_firmware_head(f, r.fw);
+  put(f, r.truth.tension_N);
+  write_firmware_tail(f, r.fw);
   put(f, r.truth.p_WG_m);
   put(f, r.truth.v_WG_mps);
   put(f, r.truth.d_true_N);

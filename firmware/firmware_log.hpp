@@ -41,8 +41,12 @@ struct FirmwareLogRow {
 };
 
 // The simulated rig's true state at the firmware's period (winchctl --sim).
+// tension_N: the tensions the cables carry in the plant, at the start of the
+// rig's step of this period (half a period before the firmware's instant),
+// logged as Tt1_N.. right after the commanded T1_N..
 struct TruthLogRow {
   std::array<double, 3> p_WG_m{}, v_WG_mps{}, d_true_N{};
+  std::array<double, 4> tension_N{};
   bool held = false;  // resting on the home support (not yet lifted)
 };
 
@@ -56,7 +60,9 @@ struct SimLogRow {
 
 [[nodiscard]] const char* firmware_log_header() noexcept;
 void write_firmware_log_row(std::FILE* f, const FirmwareLogRow& r);
-[[nodiscard]] const char* sim_log_header() noexcept;  // firmware columns, then x_m.. vx_mps.. dx_N.. held
+// The firmware's columns with the true tensions Tt1_N..Tt4_N after T4_N,
+// then x_m.. vx_mps.. dx_N.. held.
+[[nodiscard]] const char* sim_log_header() noexcept;
 void write_sim_log_row(std::FILE* f, const SimLogRow& r);
 
 }  // namespace cdpr

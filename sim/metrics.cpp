@@ -12,7 +12,8 @@ namespace cdpr {
 
 const char* log_csv_header() noexcept {
   return "t_s,x_m,y_m,z_m,xd_m,yd_m,zd_m,vx_mps,vy_mps,vz_mps,vxd_mps,vyd_mps,vzd_mps,"
-         "T1_N,T2_N,T3_N,T4_N,dhx_N,dhy_N,dhz_N,dx_N,dy_N,dz_N,L1_m,L2_m,L3_m,L4_m,xe_m,ye_m,ze_m";
+         "T1_N,T2_N,T3_N,T4_N,Tt1_N,Tt2_N,Tt3_N,Tt4_N,dhx_N,dhy_N,dhz_N,dx_N,dy_N,dz_N,L1_m,L2_m,L3_m,L4_m,xe_m,ye_m,"
+         "ze_m";
 }
 
 Vec3 lumped_disturbance_N(const RigModel& model, const Vec3& p_before_m, const Vec3& v_before_mps,
@@ -22,7 +23,23 @@ Vec3 lumped_disturbance_N(const RigModel& model, const Vec3& p_before_m, const V
   return model.mass_kg * (v_after_mps - v_before_mps) / dt_s + G0_N - W * tension_cmd_N;
 }
 
-MetricsAccumulator::MetricsAccumulator(double settle_s, double dt_s) : settle_s_(settle_s), dt_s_(dt_s) {}
+MetricsAccumulator::MetricsAccumulator(double settle_s, double dt_s, int tension_samples_per_period,
+                                       std::size_t tension_capacity)
+    : settle_s_(settle_s),
+      dt_s_(dt_s),
+      tensions_(static_cast<double>(std::max(1, tension_samples_per_period)) / dt_s, tension_capacity) {}
+
+std::size_t tension_store_capacity(double steady_s, double dt_s, int samples_per_period) noexcept {
+  if (!(steady_s > 0.0) || !(dt_s > 0.0) || samples_per_period < 1) return 0;
+  const double periods = std::min(steady_s / dt_s + 4.0, kSmoothnessMaxWindow_s / dt_s);
+  return static_cast<std::size_t>(std::ceil(periods)) * static_cast<std::size_t>(samples_per_period);
+}
+
+void MetricsAccumulator::add_tension_samples(double t_s, const Vec4& commanded_N,
+                                             std::span<const Vec4> true_N) noexcept {
+  if (!(t_s >= settle_s_)) return;
+  for (const Vec4& tt : true_N) tensions_.add(commanded_N, tt);
+}
 
 void MetricsAccumulator::add(double t, const Vec3& e, const Vec3& ve, const Vec3& vd, const Vec4& T, bool feasible,
                              bool other_fault, double fk_residual_m, std::optional<double> step_ns) noexcept {
@@ -81,6 +98,11 @@ void MetricsAccumulator::finish(Metrics& m) const {
   m.tension_infeasible_cycles = infeasible_;
   m.fault_cycles = fault_cycles_;
   m.fk_residual_max_m = n_ > 0 ? fk_residual_max_ : kNotMeasured;
+  m.tension_samples = static_cast<long>(tensions_.size());
+  m.tension_samples_over_capacity = tensions_.over_capacity();
+  m.tension_sample_rate_hz = tensions_.capacity() > 0 ? tensions_.sample_rate_hz() : kNotMeasured;
+  m.tension_cmd_smoothness = tensions_.commanded();
+  m.tension_true_smoothness = tensions_.true_tensions();
   m.control_step_ns_median.reset();
   m.control_step_ns_p99.reset();
   if (step_ns_.count() > 0) {
@@ -139,6 +161,18 @@ nlohmann::json metrics_to_json(const Metrics& m) {
       steady ? nlohmann::json(m.tension_infeasible_cycles_after_settle) : nlohmann::json(nullptr);
   j["fault_cycles"] = m.fault_cycles;
   j["fk_residual_max_m"] = num(m.fk_residual_max_m);
+  auto v4 = [&num](const Vec4& v) { return nlohmann::json::array({num(v(0)), num(v(1)), num(v(2)), num(v(3))}); };
+  auto smooth = [&](const TensionSmoothness& s) {
+    nlohmann::json g;
+    g["tension_ripple_N"] = {{"cables", v4(s.ripple_N)}, {"worst", num(s.worst_ripple_N)}};
+    g["tension_hf_share"] = {{"cables", v4(s.hf_share)}, {"worst", num(s.worst_hf_share)}};
+    return g;
+  };
+  j["tension_smoothness"] = {{"sample_rate_hz", num(m.tension_sample_rate_hz)},
+                             {"samples", m.tension_samples},
+                             {"samples_over_capacity", m.tension_samples_over_capacity},
+                             {"commanded", smooth(m.tension_cmd_smoothness)},
+                             {"true", smooth(m.tension_true_smoothness)}};
   j["control_step_ns_median"] = opt(m.control_step_ns_median);
   j["control_step_ns_p99"] = opt(m.control_step_ns_p99);
   j["realtime_factor"] = opt(m.realtime_factor);
@@ -160,6 +194,7 @@ void write_log_csv(const std::filesystem::path& path, const std::vector<LogRow>&
     put(r.v_WG_mps);
     put(r.v_WD_mps);
     put(r.tension_cmd_N);
+    put(r.tension_true_N);
     put(r.d_hat_N);
     put(r.d_true_N);
     put(r.length_m);

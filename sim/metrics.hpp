@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <limits>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "control/histogram.hpp"
 #include "control/rig_model.hpp"
 #include "control/types.hpp"
+#include "sim/smoothness.hpp"
 
 namespace cdpr {
 
@@ -24,6 +26,7 @@ struct LogRow {
   double t_s;
   Vec3 p_WG_m, p_WD_m, v_WG_mps, v_WD_mps;  // true state and reference
   Vec4 tension_cmd_N;
+  Vec4 tension_true_N;  // the plant's, at the period's first sample instant (Tt1_N..)
   Vec3 d_hat_N, d_true_N;
   Vec4 length_m;    // measured
   Vec3 p_WG_est_m;  // forward kinematics
@@ -52,6 +55,13 @@ struct Metrics {
   long tension_infeasible_cycles = 0;
   long fault_cycles = 0;  // cycles whose fault was other than tension_infeasible
   double fk_residual_max_m = kNotMeasured;
+  // Smoothness of the commanded and of the true (plant) tensions over the
+  // steady state (sim/smoothness.hpp), from tension_samples samples at
+  // tension_sample_rate_hz (>= 1 kHz); NaN: not measured.
+  double tension_sample_rate_hz = kNotMeasured;
+  long tension_samples = 0;                // stored and measured (at most kSmoothnessMaxWindow_s of them)
+  long tension_samples_over_capacity = 0;  // of the steady state, past that: not in the figures
+  TensionSmoothness tension_cmd_smoothness, tension_true_smoothness;
   // Measured by winchsim run only (the law's step on the host's clock, and
   // simulated per wall seconds); winchctl --sim does not time them.
   std::optional<double> control_step_ns_median, control_step_ns_p99;
@@ -71,13 +81,23 @@ struct Metrics {
                                         const Vec3& v_after_mps, const Vec4& tension_cmd_N, double dt_s) noexcept;
 
 // Running accumulators: metrics need no stored log. add() once per period.
+// The smoothness figures need the steady state's tension samples: a store
+// for at most tension_capacity sample instants (allocated and touched here,
+// none in add_tension_samples), tension_samples_per_period of them per
+// period; capacity 0: not measured.
 class MetricsAccumulator {
  public:
-  MetricsAccumulator(double settle_s, double dt_s);
+  MetricsAccumulator(double settle_s, double dt_s, int tension_samples_per_period = 1,
+                     std::size_t tension_capacity = 0);
   // e = true position - reference, ve = true velocity - reference velocity.
   // step_ns: the control step's time, none where the run does not time it.
   void add(double t_s, const Vec3& e, const Vec3& ve, const Vec3& v_ref, const Vec4& tension_cmd_N,
            bool tension_feasible, bool other_fault, double fk_residual_m, std::optional<double> step_ns) noexcept;
+  // The tensions of the period starting at t_s, at its sub-period sample
+  // instants: the command (held over the period) and the plant's true
+  // tension at each instant (true_N.size() samples, normally
+  // tension_samples_per_period). Stored when t_s >= settle_s.
+  void add_tension_samples(double t_s, const Vec4& commanded_N, std::span<const Vec4> true_N) noexcept;
   // Fills every field computed from the periods (not the names, limits,
   // rate or realtime factor).
   void finish(Metrics& m) const;
@@ -93,7 +113,13 @@ class MetricsAccumulator {
   long infeasible_ = 0, infeasible_after_settle_ = 0, fault_cycles_ = 0;
   double fk_residual_max_ = 0.0;
   LogHistogram step_ns_{1.0};  // fixed memory: runs of any length
+  TensionSampleStore tensions_;
 };
+
+// The sample instants to reserve for a steady state of steady_s at
+// samples_per_period per period of dt_s (a few periods of margin), capped
+// at kSmoothnessMaxWindow_s.
+[[nodiscard]] std::size_t tension_store_capacity(double steady_s, double dt_s, int samples_per_period) noexcept;
 
 // Writes text to a file, creating its folder; throws with the path on failure.
 void write_text_file(const std::filesystem::path& path, const std::string& text);

@@ -112,6 +112,7 @@ SimulatedRig::SimulatedRig(const RigModel& model, const CanConfig& can, const Si
   plant_->set_obstacle(faults.obstacle);
   sensors_.reset(true_encoders());
   reported_ = true_encoders();
+  tension_samples_N_.assign(1, plant_->truth().tension_N);
 
   const std::int64_t stagger_ns =
       std::min(to_ns(kHeartbeatStagger_s), heartbeat_period_ns_ / (2 * static_cast<std::int64_t>(kNumCables)));
@@ -130,6 +131,11 @@ SimulatedRig::SimulatedRig(const RigModel& model, const CanConfig& can, const Si
 }
 
 SimulatedRig::~SimulatedRig() = default;
+
+void SimulatedRig::set_tension_samples_per_step(int n) {
+  require(n >= 1 && n <= 1'000'000, "tension samples per step must be in 1..1e6");
+  tension_samples_N_.assign(static_cast<std::size_t>(n), plant_->truth().tension_N);
+}
 
 double SimulatedRig::rig_time_s(std::int64_t now_ns) const noexcept {
   return static_cast<double>(now_ns - start_ns_) * 1e-9;
@@ -310,15 +316,25 @@ void SimulatedRig::step_plant(double t_s, double dt_s) noexcept {
   plant_->set_brakes(brake);
   // Once lifted off its support the grab hangs on the cables (and brakes),
   // whatever the axes do: a disarmed winch without a brake lets it fall.
+  // The plant in n sub-intervals (n = 1: one advance over dt_s), its true
+  // tensions taken at the start of each.
+  const std::size_t n = tension_samples_N_.size();
   if (airborne) {
     if (std::isfinite(dt_s) && dt_s > 0.0) {
-      plant_->advance(t_s, dt_s, torque_Nm, disturbance_);
+      const double h_s = dt_s / static_cast<double>(n);
+      for (std::size_t j = 0; j < n; ++j) {
+        tension_samples_N_[j] = plant_->truth().tension_N;
+        plant_->advance(t_s + static_cast<double>(j) * h_s, h_s, torque_Nm, disturbance_);
+      }
       held_ = false;
       ++counters_.plant_steps;
+    } else {
+      std::fill(tension_samples_N_.begin(), tension_samples_N_.end(), plant_->truth().tension_N);
     }
   } else {
     if (!held_) hold();
     ++counters_.held_steps;
+    std::fill(tension_samples_N_.begin(), tension_samples_N_.end(), plant_->truth().tension_N);
   }
 }
 

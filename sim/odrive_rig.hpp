@@ -11,7 +11,8 @@
 //       (or arming) is more than watchdog_timeout_s old goes IDLE with
 //       WATCHDOG_TIMER_EXPIRED (watchdog_timeout_s = 0: no watchdog);
 //   (c) plant: while all four axes are in CLOSED_LOOP_CONTROL the plant is
-//       advanced over [t, t + dt_s] with their torque setpoints held. While
+//       advanced over [t, t + dt_s] with their torque setpoints held (in n
+//       equal sub-intervals, set_tension_samples_per_step). While
 //       any axis is not, the grab is HELD at its pose at rest: an idle rig is
 //       modelled as braked / supported (until brakes and a floor are
 //       modelled; on the ideal plant zero tension would otherwise drop the
@@ -167,6 +168,18 @@ class SimulatedRig {
   [[nodiscard]] const RigCounters& counters() const noexcept { return counters_; }
   [[nodiscard]] PlantKind plant_kind() const noexcept { return plant_kind_; }
 
+  // Start-up (allocates): from now on step() advances the plant in n >= 1
+  // equal sub-intervals of its dt_s and takes the true cable tensions at
+  // the start of each (while held: the held plant's), for the smoothness
+  // figures (winchctl --sim: n = tension_samples_per_period(control
+  // period), so they are at most 1 ms apart). n = 1 (the default) is one
+  // advance over dt_s, as before. A longer step (a --realtime catch-up)
+  // keeps n: its samples are further apart.
+  void set_tension_samples_per_step(int n);
+  // The true tensions at the sample instants of the last step (n of them;
+  // before the first step: the initial tensions).
+  [[nodiscard]] std::span<const Vec4> tension_samples_N() const noexcept { return tension_samples_N_; }
+
  private:
   struct Delayed {
     std::int64_t release_ns = 0;
@@ -226,6 +239,7 @@ class SimulatedRig {
   bool bus_off_ = false;
   std::uint64_t rng_state_ = 0;
   RigCounters counters_{};
+  std::vector<Vec4> tension_samples_N_;
 };
 
 }  // namespace cdpr

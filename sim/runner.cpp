@@ -67,7 +67,8 @@ class ClosedLoop {
         plant_(make_plant(opt.plant, model, sim)),
         sensors_(model, sim.sensors, dt_s),
         command_delay_(sim.sensors.command_delay_periods),
-        disturbance_(sc.disturbance) {}
+        disturbance_(sc.disturbance),
+        tension_samples_N_(static_cast<std::size_t>(tension_samples_per_period(dt_s))) {}
 
   // Power-up: the grab hangs at rest at the start position, carried by the
   // tensions the firmware's pretension would set; the firmware knows where it is.
@@ -80,7 +81,9 @@ class ClosedLoop {
   }
 
   // Period k: sense, control, advance the plant, account. False if the plant
-  // diverged (the run stops).
+  // diverged (the run stops). The plant is advanced in n equal sub-intervals
+  // of at most 1 ms (n = 1 at 1 kHz: one advance over the period), its true
+  // tensions taken at the start of each, for the smoothness figures.
   bool step(long k, MetricsAccumulator& acc, RunResult& result) {
     const double t_s = static_cast<double>(k) * dt_s_;
     const PlantTruth before = plant_->truth();
@@ -93,7 +96,13 @@ class ClosedLoop {
     const double step_ns = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count());
 
     const CycleTelemetry& tm = cycle_.telemetry();
-    plant_->advance(t_s, dt_s_, command_delay_.push(cycle_.motor_torque_Nm()), disturbance_);
+    const Vec4 torque_Nm = command_delay_.push(cycle_.motor_torque_Nm());
+    const std::size_t n = tension_samples_N_.size();
+    const double h_s = dt_s_ / static_cast<double>(n);
+    for (std::size_t j = 0; j < n; ++j) {
+      tension_samples_N_[j] = j == 0 ? before.tension_N : plant_->truth().tension_N;
+      plant_->advance(t_s + static_cast<double>(j) * h_s, h_s, torque_Nm, disturbance_);
+    }
     const PlantTruth after = plant_->truth();
 
     const Vec3 d_true_N =
@@ -102,9 +111,10 @@ class ClosedLoop {
     const Vec3 e = before.p_WG_m - ref.p_WD_m;
     acc.add(t_s, e, before.v_WG_mps - ref.v_WD_mps, ref.v_WD_mps, tm.tension_cmd_N, tm.tension_feasible,
             fault != Fault::kNone && fault != Fault::kTensionInfeasible, tm.fk_residual_m, step_ns);
+    acc.add_tension_samples(t_s, tm.tension_cmd_N, tension_samples_N_);
     if (keep_log_) {
       result.log.push_back(LogRow{t_s, before.p_WG_m, ref.p_WD_m, before.v_WG_mps, ref.v_WD_mps, tm.tension_cmd_N,
-                                  tm.law.d_hat_N, d_true_N, tm.length_m, tm.p_WG_est_m});
+                                  before.tension_N, tm.law.d_hat_N, d_true_N, tm.length_m, tm.p_WG_est_m});
     }
     return after.p_WG_m.allFinite() && !(after.p_WG_m.norm() > 100.0);
   }
@@ -120,6 +130,7 @@ class ClosedLoop {
   SensorModel sensors_;
   CommandDelay command_delay_;
   const Disturbance disturbance_;
+  std::vector<Vec4> tension_samples_N_;  // this period's true tensions at its sample instants
 };
 
 // The run's description and the accumulated measures into m (after the loop).
@@ -153,7 +164,8 @@ RunResult run_closed_loop(const RigModel& model, const ControllerGains& gains, c
   RunResult result;
   if (opt.keep_log) result.log.reserve(static_cast<std::size_t>(n_steps));
   loop.power_up();
-  MetricsAccumulator acc(settle_s, dt_s);
+  const int per_period = tension_samples_per_period(dt_s);
+  MetricsAccumulator acc(settle_s, dt_s, per_period, tension_store_capacity(duration_s - settle_s, dt_s, per_period));
 
   if (opt.on_loop_begin) opt.on_loop_begin(opt.hook_context);
   const auto wall_start = std::chrono::steady_clock::now();
