@@ -8,7 +8,8 @@ one host share. This script puts the true state, linearly interpolated at
 each firmware period's `mono_s`, beside the firmware's row, and writes the
 result in the format of `winchsim run --log` (so tools/plot_run.py plots it
 and the errors mean the same). The true disturbance is not known over a real
-bus: dx_N.. are nan.
+bus: dx_N.. are nan. The true cable tensions Tt1_N.. come from the truth log
+(interpolated as the state) where it has them, else they are nan.
 
 With --settle it prints the RMS and max position error (true - reference)
 over trajectory time t_s >= settle while TRACKING, per axis, in mm; with
@@ -28,9 +29,10 @@ import sys
 import numpy as np
 
 OUT_COLUMNS = ("t_s,x_m,y_m,z_m,xd_m,yd_m,zd_m,vx_mps,vy_mps,vz_mps,vxd_mps,vyd_mps,vzd_mps,"
-               "T1_N,T2_N,T3_N,T4_N,dhx_N,dhy_N,dhz_N,dx_N,dy_N,dz_N,L1_m,L2_m,L3_m,L4_m,"
-               "xe_m,ye_m,ze_m").split(",")
+               "T1_N,T2_N,T3_N,T4_N,Tt1_N,Tt2_N,Tt3_N,Tt4_N,dhx_N,dhy_N,dhz_N,dx_N,dy_N,dz_N,"
+               "L1_m,L2_m,L3_m,L4_m,xe_m,ye_m,ze_m").split(",")
 TRUTH = ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")
+TRUE_TENSIONS = ("Tt1_N", "Tt2_N", "Tt3_N", "Tt4_N")  # in the truth log when it has them
 
 
 class JoinError(Exception):
@@ -76,9 +78,9 @@ def join(fw_path, truth_path):
                         f"truth {t_mono[0]:.3f}..{t_mono[-1]:.3f})")
     cols = {}
     for name in OUT_COLUMNS:
-        if name in TRUTH:
+        if name in TRUTH or (name in TRUE_TENSIONS and name in truth[0]):
             cols[name] = np.interp(fw_mono[keep], t_mono, column(truth, name, truth_path)[order])
-        elif name.startswith("d") and name.endswith("_N") and not name.startswith("dh"):
+        elif name in TRUE_TENSIONS or (name.startswith("d") and name.endswith("_N") and not name.startswith("dh")):
             cols[name] = np.full(int(keep.sum()), math.nan)
         else:
             cols[name] = column(fw, name, fw_path)[keep]

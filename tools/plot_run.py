@@ -12,7 +12,10 @@ columns are ignored) and writes paper-style figures as PNG files:
                            short, or before the other) is marked where and
                            why, from the log's state and fault columns
   path3d.png               3-D path: desired, actual, FK estimate
-  tensions.png             T1..T4 with tension limits
+  tensions.png             T1..T4 commanded (solid) and, where the log has
+                           them (Tt1_N..), the true tensions the cables carry
+                           (dashed), with tension limits and the metrics'
+                           smoothness figures (worst ripple and HF share)
   disturbance.png          true disturbance d vs observer estimate dh
 
 Usage:
@@ -46,6 +49,7 @@ POS_D = ("xd_m", "yd_m", "zd_m")
 VEL = ("vx_mps", "vy_mps", "vz_mps")
 VEL_D = ("vxd_mps", "vyd_mps", "vzd_mps")
 TENSIONS = ("T1_N", "T2_N", "T3_N", "T4_N")
+TENSIONS_TRUE = ("Tt1_N", "Tt2_N", "Tt3_N", "Tt4_N")
 DIST_HAT = ("dhx_N", "dhy_N", "dhz_N")
 DIST = ("dx_N", "dy_N", "dz_N")
 LENGTHS = ("L1_m", "L2_m", "L3_m", "L4_m")
@@ -55,7 +59,7 @@ VEL_FK = ("vxe_mps", "vye_mps", "vze_mps")
 # Columns the main log must contain (cable lengths and the FK estimate are
 # used when present but are not required).
 REQUIRED = ("t_s",) + POS + POS_D + VEL + VEL_D + TENSIONS + DIST_HAT + DIST
-OPTIONAL = LENGTHS + POS_FK + VEL_FK
+OPTIONAL = LENGTHS + POS_FK + VEL_FK + TENSIONS_TRUE
 # A firmware log from a real bus (winchctl --can --log) has no true state:
 # its estimates stand in for it and the true disturbance is unknown.
 REQUIRED_ESTIMATE = ("t_s",) + POS_FK + VEL_FK + POS_D + VEL_D + TENSIONS \
@@ -593,14 +597,44 @@ def fig_path3d(log, title, outdir, written):
     _save(fig, outdir, "path3d.png", written)
 
 
-def fig_tensions(log, tmin, tmax, title, outdir, written):
+def smoothness_lines(metrics):
+    """The metrics JSON's tension smoothness (tension_smoothness: worst
+    cable's ripple and HF share, commanded and true) as lines of text;
+    [] when the metrics do not have them."""
+    sm = metrics.get("tension_smoothness") if metrics else None
+    if not isinstance(sm, dict):
+        return []
+    out = []
+    for key, name in (("commanded", "commanded"), ("true", "true")):
+        g = sm.get(key)
+        if not isinstance(g, dict):
+            continue
+        ripple = _num((g.get("tension_ripple_N") or {}).get("worst"))
+        hf = _num((g.get("tension_hf_share") or {}).get("worst"))
+        hf_text = "n/a" if hf is None else f"{100.0 * hf:.3g} %"
+        out.append(f"{name}: ripple {_fmt(ripple, 'N')}, HF {hf_text} "
+                   "(worst cable)")
+    return out
+
+
+def fig_tensions(log, tmin, tmax, title, outdir, written, metrics=None):
     t = log["t_s"]
     fig, ax = plt.subplots(figsize=(8, 4.5))
     T = log.stack(TENSIONS)
+    # The true tensions (winchsim run, winchctl --sim; a joined log whose
+    # truth log had none carries them as nan: not drawn).
+    has_true = log.has(*TENSIONS_TRUE) and \
+        bool(np.isfinite(log.stack(TENSIONS_TRUE)).any())
     for i, name in enumerate(TENSIONS):
         ax.plot(*decimate(t, T[:, i]), color=C_TENSION[i], lw=1.1,
-                label=f"$T_{i + 1}$")
-    fin = T[np.isfinite(T)]
+                label=f"$T_{i + 1}$" + (" cmd" if has_true else ""))
+    if has_true:
+        Tt = log.stack(TENSIONS_TRUE)
+        for i in range(len(TENSIONS_TRUE)):
+            ax.plot(*decimate(t, Tt[:, i]), color=C_TENSION[i], lw=0.9,
+                    ls="--", alpha=0.8, label=f"$T_{i + 1}$ true")
+    shown = np.concatenate([T, Tt], axis=1) if has_true else T
+    fin = shown[np.isfinite(shown)]
     dlo, dhi = (float(fin.min()), float(fin.max())) if fin.size else (0, 1)
     span = max(dhi - dlo, 1e-6 * max(abs(dhi), 1.0), 1e-9)
     view_lo, view_hi = dlo - 0.08 * span, dhi + 0.08 * span
@@ -630,13 +664,16 @@ def fig_tensions(log, tmin, tmax, title, outdir, written):
     if tmax is not None:
         info.append("samples with any $T_i > T_{\\mathrm{max}}$: "
                     f"{int((T > tmax).any(axis=1).sum())}")
+    info += smoothness_lines(metrics)
     ax.text(0.01, 0.97, "\n".join(info), transform=ax.transAxes, va="top",
             ha="left", fontsize=8, bbox=TEXTBOX)
     ax.set_xlabel("time $t$ [s]")
     ax.set_ylabel("cable tension [N]")
-    ax.legend(loc="upper right", ncol=2)
+    ax.legend(loc="upper right", ncol=4 if has_true else 2)
     _time_limits(ax, t)
-    _suptitle(fig, f"Commanded cable tensions ({log.label})", title)
+    what = "Cable tensions, commanded and true" if has_true \
+        else "Commanded cable tensions"
+    _suptitle(fig, f"{what} ({log.label})", title)
     _save(fig, outdir, "tensions.png", written)
 
 
@@ -740,7 +777,7 @@ def main(argv=None):
         fig_position_error(log, cmp_log, args.settle, title, args.out,
                            written)
         fig_path3d(log, title, args.out, written)
-        fig_tensions(log, tmin, tmax, title, args.out, written)
+        fig_tensions(log, tmin, tmax, title, args.out, written, metrics)
         fig_disturbance(log, title, args.out, written)
     for path in written:
         print(path)

@@ -21,8 +21,9 @@ PYTHON = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") \
     else sys.executable
 
 COLUMNS = ("t_s,x_m,y_m,z_m,xd_m,yd_m,zd_m,vx_mps,vy_mps,vz_mps,"
-           "vxd_mps,vyd_mps,vzd_mps,T1_N,T2_N,T3_N,T4_N,dhx_N,dhy_N,dhz_N,"
-           "dx_N,dy_N,dz_N,L1_m,L2_m,L3_m,L4_m,xe_m,ye_m,ze_m").split(",")
+           "vxd_mps,vyd_mps,vzd_mps,T1_N,T2_N,T3_N,T4_N,Tt1_N,Tt2_N,Tt3_N,"
+           "Tt4_N,dhx_N,dhy_N,dhz_N,dx_N,dy_N,dz_N,L1_m,L2_m,L3_m,L4_m,xe_m,"
+           "ye_m,ze_m").split(",")
 
 EXPECTED_PNGS = ("fig2_tracking.png", "fig3_velocity_error.png",
                  "fig4_position_error.png", "path3d.png", "tensions.png",
@@ -59,9 +60,10 @@ def synth_rows(duration=10.0, dt=0.01, err_scale=1.0, extra_col=False):
         lag = 1 - math.exp(-5 * t)
         dh = tuple(v * lag for v in d)
         T = tuple(20 + 5 * math.sin(w * t + k) + 2 * k for k in range(4))
+        Tt = tuple(v + 0.3 * math.sin(400 * t + k) for k, v in enumerate(T))
         L = tuple(math.dist((x, y, z), a) for a in ANCHORS)
         row = [t, x, y, z, xd, yd, zd, vxd + dex, vyd + dey, vzd + dez,
-               vxd, vyd, vzd, *T, *dh, *d, *L,
+               vxd, vyd, vzd, *T, *Tt, *dh, *d, *L,
                x + 1e-4 * math.sin(11 * t), y, z - 1e-4]
         if extra_col:
             row.append("mode_a" if i % 2 else "mode_b")
@@ -77,6 +79,18 @@ def write_csv(path, rows, columns=COLUMNS, extra_col=False):
         for r in rows:
             w.writerow([f"{v:.9g}" if isinstance(v, float) else v
                         for v in r])
+
+
+# The metrics JSON's smoothness group (docs/results.md, "Smoothness").
+SMOOTHNESS = {
+    "sample_rate_hz": 1000.0, "samples": 5000, "samples_over_capacity": 0,
+    "commanded": {"tension_ripple_N": {"cables": [0.01, 0.02, 0.03, 0.04],
+                                       "worst": 0.04},
+                  "tension_hf_share": {"cables": [0.001, 0.002, 0.5, 0.004],
+                                       "worst": 0.5}},
+    "true": {"tension_ripple_N": {"cables": [None] * 4, "worst": None},
+             "tension_hf_share": {"cables": [None] * 4, "worst": None}},
+}
 
 
 def run(*args):
@@ -111,9 +125,36 @@ class PlotRunTest(unittest.TestCase):
             json.dump({"controller": "do-nftsmc", "scenario": "paper",
                        "plant": "ideal", "rms_position_error_m": [1e-4] * 3,
                        "tension_min_limit_N": 0.1,
-                       "tension_max_limit_N": 1000}, f)
+                       "tension_max_limit_N": 1000,
+                       "tension_smoothness": SMOOTHNESS}, f)
         out = os.path.join(self.tmp, "out", "nested")
         r = run(log, "--out", out, "--metrics", metrics)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assert_pngs(out, r.stdout)
+
+    def test_smoothness_figures_are_written_in_the_tension_plot(self):
+        sys.path.insert(0, HERE)
+        try:
+            import plot_run
+        finally:
+            sys.path.pop(0)
+        lines = plot_run.smoothness_lines({"tension_smoothness": SMOOTHNESS})
+        self.assertEqual(lines, [
+            "commanded: ripple 0.04 N, HF 50 % (worst cable)",
+            "true: ripple n/a, HF n/a (worst cable)"])
+        self.assertEqual(plot_run.smoothness_lines({}), [])
+
+    def test_a_log_without_true_tensions_is_plotted(self):
+        # winchsim run logs before issue 10 had no Tt1_N..
+        drop = [COLUMNS.index(c) for c in ("Tt1_N", "Tt2_N", "Tt3_N",
+                                           "Tt4_N")]
+        cols = [c for i, c in enumerate(COLUMNS) if i not in drop]
+        rows = [[v for i, v in enumerate(r) if i not in drop]
+                for r in synth_rows(duration=2.0)]
+        log = os.path.join(self.tmp, "old.csv")
+        write_csv(log, rows, columns=cols)
+        out = os.path.join(self.tmp, "out")
+        r = run(log, "--out", out)
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assert_pngs(out, r.stdout)
 
