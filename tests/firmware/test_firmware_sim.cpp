@@ -42,6 +42,37 @@ TEST(FirmwareSim, ArmsPretensionsTracksAndStopsCleanly) {
   EXPECT_EQ(r.counters.frames_rejected, 0u);
 }
 
+TEST(FirmwareSim, TensionSmoothnessIsMeasuredOverTrackingEveryMillisecondWhateverTheRate) {
+  const RigConfig cfg = paper_config();
+  const Scenario sc = make_scenario("paper-smooth", cfg.model);
+  for (const double rate_hz : {1000.0, 500.0}) {
+    FirmwareSimOptions opt;
+    opt.firmware.rate_hz = rate_hz;
+    opt.firmware.tracking_duration_s = 4.0;
+    opt.settle_s = 1.0;
+    opt.max_run_s = 14.0;
+    const FirmwareSimResult r = run_firmware_sim(cfg, sc, opt);
+    ASSERT_EQ(r.fault, FirmwareFault::kNone) << rate_hz;
+    const Metrics& m = r.metrics;
+    EXPECT_EQ(m.tension_sample_rate_hz, 1000.0) << rate_hz;
+    EXPECT_EQ(m.tension_samples, std::lround(1000.0 / rate_hz) * m.steady_state_samples) << rate_hz;
+    EXPECT_GT(m.steady_state_samples, 2.9 * rate_hz);
+    EXPECT_TRUE(m.tension_cmd_smoothness.ripple_N.allFinite()) << rate_hz;
+    EXPECT_TRUE(m.tension_true_smoothness.hf_share.allFinite()) << rate_hz;
+    // The ideal plant carries the torque its drives hold (float32 on the
+    // wire). Row k's command reaches the rig at its step of period k + 1,
+    // which acts on it from then on; Tt is taken at the start of a rig step,
+    // before that step's advance: row k + 2's Tt is row k's command.
+    ASSERT_GT(r.log.size(), 10u);
+    double worst = 0.0;
+    for (std::size_t k = 0; k + 2 < r.log.size(); ++k) {
+      const Vec4& tt = r.log[k + 2].tension_true_N;
+      worst = std::max(worst, (tt - r.log[k].tension_cmd_N).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LT(worst, 1e-4) << rate_hz;
+  }
+}
+
 TEST(FirmwareSim, WrongDirectionSignIsRefusedBeforeTracking) {
   // The firmware is told cable 3 pays out with positive turns; the hardware
   // is wired the other way round.

@@ -186,3 +186,92 @@ TEST(RealisticRig, DoNftsmcFollowsTheWaypointLoopOnTheWinchPlantWithSensorEffect
 
 }  // namespace
 }  // namespace cdpr
+
+namespace cdpr {
+namespace {
+
+// The smoothness figures of a series of tensions, as the run's store holds
+// them (float).
+TensionSmoothness figures_of(const std::vector<Vec4>& series, double fs_hz) {
+  std::vector<Vec4> f(series.size());
+  for (std::size_t k = 0; k < series.size(); ++k) f[k] = series[k].cast<float>().cast<double>();
+  return tension_smoothness(f, fs_hz);
+}
+
+void expect_same(const TensionSmoothness& a, const TensionSmoothness& b) {
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_DOUBLE_EQ(a.ripple_N(i), b.ripple_N(i)) << "cable " << i;
+    EXPECT_DOUBLE_EQ(a.hf_share(i), b.hf_share(i)) << "cable " << i;
+  }
+  EXPECT_DOUBLE_EQ(a.worst_ripple_N, b.worst_ripple_N);
+  EXPECT_DOUBLE_EQ(a.worst_hf_share, b.worst_hf_share);
+}
+
+RunResult paper_ideal_run(double rate_hz) {
+  const RigConfig cfg = paper_config_with_tuned_gains();
+  const Scenario sc = make_scenario("paper-smooth", cfg.model);
+  RunOptions opt;
+  opt.rate_hz = rate_hz;
+  opt.duration_s = 4.0;
+  opt.settle_s = 1.0;
+  return run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt);
+}
+
+TEST(Smoothness, AtOneKilohertzTheTrueTensionColumnIsThePlantsAndTheFiguresAreThoseOfTheLog) {
+  const RunResult r = paper_ideal_run(1000.0);
+  ASSERT_EQ(r.log.size(), 4000u);
+  // The ideal plant carries the tension of the torque it was given one
+  // period before (config/paper.yaml: no command delay).
+  for (std::size_t k = 1; k < r.log.size(); ++k)
+    for (int i = 0; i < 4; ++i)
+      ASSERT_NEAR(r.log[k].tension_true_N(i), r.log[k - 1].tension_cmd_N(i), 1e-9 * r.log[k - 1].tension_cmd_N(i))
+          << "row " << k << " cable " << i;
+  std::vector<Vec4> cmd, tt;
+  for (const LogRow& row : r.log) {
+    if (row.t_s < 1.0) continue;
+    cmd.push_back(row.tension_cmd_N);
+    tt.push_back(row.tension_true_N);
+  }
+  const Metrics& m = r.metrics;
+  EXPECT_EQ(m.tension_sample_rate_hz, 1000.0);
+  EXPECT_EQ(m.tension_samples, 3000);
+  EXPECT_EQ(m.tension_samples, m.steady_state_samples);
+  expect_same(m.tension_cmd_smoothness, figures_of(cmd, 1000.0));
+  expect_same(m.tension_true_smoothness, figures_of(tt, 1000.0));
+  EXPECT_TRUE(m.tension_cmd_smoothness.ripple_N.allFinite());
+  EXPECT_GT(m.tension_cmd_smoothness.worst_ripple_N, 0.0);
+}
+
+TEST(Smoothness, BelowOneKilohertzEachPeriodIsSampledEveryMillisecond) {
+  for (const double rate_hz : {500.0, 250.0}) {
+    const int n = static_cast<int>(1000.0 / rate_hz);
+    const RunResult r = paper_ideal_run(rate_hz);
+    const Metrics& m = r.metrics;
+    EXPECT_EQ(m.tension_sample_rate_hz, 1000.0) << rate_hz;
+    EXPECT_EQ(m.tension_samples, n * m.steady_state_samples) << rate_hz;
+    // The command is held over the period: each row's n times. The ideal
+    // plant's true tension is the previous period's command at the period's
+    // first instant (the row's Tt), then this period's from the next
+    // millisecond on.
+    std::vector<Vec4> cmd, tt;
+    for (std::size_t k = 1; k < r.log.size(); ++k) {
+      const LogRow& row = r.log[k];
+      ASSERT_TRUE(row.tension_true_N.isApprox(r.log[k - 1].tension_cmd_N, 1e-9)) << k;
+      if (row.t_s < 1.0) continue;
+      for (int j = 0; j < n; ++j) {
+        cmd.push_back(row.tension_cmd_N);
+        tt.push_back(j == 0 ? r.log[k - 1].tension_cmd_N : row.tension_cmd_N);
+      }
+    }
+    ASSERT_EQ(static_cast<long>(cmd.size()), m.tension_samples) << rate_hz;
+    expect_same(m.tension_cmd_smoothness, figures_of(cmd, 1000.0));
+    const TensionSmoothness want = figures_of(tt, 1000.0);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_NEAR(m.tension_true_smoothness.ripple_N(i), want.ripple_N(i), 1e-6 * want.ripple_N(i) + 1e-9);
+      EXPECT_NEAR(m.tension_true_smoothness.hf_share(i), want.hf_share(i), 1e-6);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace cdpr

@@ -2,6 +2,7 @@
 // never a 0 that was not measured.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <optional>
 #include <string>
@@ -99,6 +100,41 @@ TEST(Metrics, AnAxisWhoseDesiredSpeedStayedZeroHasNoVelocityErrorPercentage) {
   EXPECT_NEAR(j["max_velocity_error_pct"][0].get<double>(), 0.2, 1e-12);
   EXPECT_TRUE(j["max_velocity_error_pct"][1].is_null());
   EXPECT_TRUE(j["max_velocity_error_pct"][2].is_null());
+}
+
+TEST(Metrics, TensionSmoothnessIsNullInTheJsonWithAnEmptyWindowAndMeasuredWithOne) {
+  for (const double settle_s : {5.0, 1.0}) {
+    // 2 s of periods; a window from 5 s holds none, from 1 s 1000 periods of
+    // 2 samples each (a 500 Hz control period sampled every millisecond).
+    MetricsAccumulator acc(settle_s, 2e-3, 2, tension_store_capacity(2.0 - settle_s, 2e-3, 2));
+    const std::array<Vec4, 2> tt{Vec4::Constant(9.0), Vec4::Constant(11.0)};
+    for (long k = 0; k < 1000; ++k) {
+      const double t = static_cast<double>(k) * 2e-3;
+      acc.add(t, Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec4::Constant(10.0), true, false, 0.0, std::nullopt);
+      acc.add_tension_samples(t, Vec4::Constant(10.0), tt);
+    }
+    Metrics m;
+    acc.finish(m);
+    const nlohmann::json j = metrics_to_json(m)["tension_smoothness"];
+    if (settle_s == 5.0) {
+      EXPECT_EQ(j["samples"], 0);
+      EXPECT_TRUE(j["sample_rate_hz"].is_null());  // nothing to store: not measured
+      for (const char* kind : {"commanded", "true"})
+        for (const char* fig : {"tension_ripple_N", "tension_hf_share"}) {
+          EXPECT_TRUE(j[kind][fig]["worst"].is_null()) << kind << " " << fig;
+          for (int i = 0; i < 4; ++i) EXPECT_TRUE(j[kind][fig]["cables"][i].is_null()) << kind << " " << fig;
+        }
+    } else {
+      EXPECT_EQ(j["samples"], 1000);  // t = 1.0 .. 1.998 s: 500 periods
+      EXPECT_EQ(j["sample_rate_hz"], 1000.0);
+      EXPECT_EQ(j["commanded"]["tension_ripple_N"]["worst"], 0.0);  // held constant
+      EXPECT_EQ(j["commanded"]["tension_hf_share"]["cables"][3], 0.0);
+      // 9, 11, 9, 11 ...: the alternating square wave, +-1 N about 10 N.
+      EXPECT_NEAR(j["true"]["tension_ripple_N"]["worst"].get<double>(), 52.0 / 51.0, 1e-12);
+      EXPECT_NEAR(j["true"]["tension_hf_share"]["cables"][0].get<double>(), 1.0, 1e-12);
+      EXPECT_EQ(j["samples_over_capacity"], 0);
+    }
+  }
 }
 
 }  // namespace

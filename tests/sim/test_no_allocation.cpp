@@ -71,6 +71,26 @@ TEST_P(EveryLawEveryPlant, ClosedLoopRunAllocatesNothingInTheLoop) {
   EXPECT_EQ(g_allocation_count.load(), 0);
 }
 
+TEST(NoAllocation, StoringTheTensionSamplesOfASubRatePeriodAllocatesNothingInTheLoop) {
+  // 250 Hz: four sample instants per period, stored from t = 0.5 s.
+  RigConfig cfg;
+  cfg.model = paper_rig();
+  const Scenario sc = make_scenario("paper", cfg.model);
+  for (const PlantKind plant : {PlantKind::kIdeal, PlantKind::kWinch}) {
+    RunOptions opt;
+    opt.plant = plant;
+    opt.rate_hz = 250.0;
+    opt.duration_s = 2.0;
+    opt.settle_s = 0.5;
+    opt.on_loop_begin = &begin;
+    opt.on_loop_end = &end;
+    const RunResult r = run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt);
+    EXPECT_EQ(r.metrics.tension_samples, 4 * r.metrics.steady_state_samples);
+    EXPECT_GT(r.metrics.tension_samples, 1000);
+    EXPECT_EQ(g_allocation_count.load(), 0) << plant_name(plant);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(All, EveryLawEveryPlant,
                          ::testing::Combine(::testing::Values(ControllerKind::kDoNftsmc, ControllerKind::kPaper,
                                                               ControllerKind::kFtsmc, ControllerKind::kNftsmc,
