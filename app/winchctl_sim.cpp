@@ -83,6 +83,7 @@ void print_summary(const FirmwareSimResult& r, const Scenario& sc, bool realtime
     std::printf("  tensions %.3f .. %.3f N, infeasible cycles %ld (after settle %s)\n", m.tension_min_N,
                 m.tension_max_N, m.tension_infeasible_cycles,
                 m.steady_state_samples > 0 ? std::to_string(m.tension_infeasible_cycles_after_settle).c_str() : "n/a");
+  if (m.steady_state_samples > 0) std::printf("  tension smoothness: %s\n", smoothness_summary(m).c_str());
   for (const BusReport& b : r.buses)
     std::printf("  bus %s: %.1f %% load while tracking, %llu frames sent, %llu dropped\n", b.name.c_str(),
                 100.0 * b.load_measured, static_cast<unsigned long long>(b.firmware_side.tx_frames),

@@ -58,6 +58,7 @@ void print_summary(const Metrics& m) {
               m.tension_min_limit_N, m.tension_max_limit_N);
   std::printf("  infeasible cycles     %ld (after settle: %s)\n", m.tension_infeasible_cycles,
               m.steady_state_samples > 0 ? std::to_string(m.tension_infeasible_cycles_after_settle).c_str() : "n/a");
+  std::printf("  tension smoothness    %s\n", smoothness_summary(m).c_str());
   std::printf("  control step          median %s ns  p99 %s ns\n", fig(m.control_step_ns_median, "%.0f").c_str(),
               fig(m.control_step_ns_p99, "%.0f").c_str());
   std::printf("  realtime factor       %s\n", fig(m.realtime_factor, "%.0f").c_str());

@@ -132,6 +132,21 @@ std::string steady_state_warning(const Metrics& m) {
   return msg;
 }
 
+std::string smoothness_summary(const Metrics& m) {
+  auto f = [](double v, double scale) {
+    if (std::isnan(v)) return std::string("n/a");
+    char b[32];
+    std::snprintf(b, sizeof b, "%.3g", scale * v);
+    return std::string(b);
+  };
+  const TensionSmoothness &c = m.tension_cmd_smoothness, &t = m.tension_true_smoothness;
+  char msg[256];
+  std::snprintf(msg, sizeof msg, "ripple %s / %s N, HF %s / %s %% (worst cable, commanded / true; %ld samples)",
+                f(c.worst_ripple_N, 1.0).c_str(), f(t.worst_ripple_N, 1.0).c_str(), f(c.worst_hf_share, 100.0).c_str(),
+                f(t.worst_hf_share, 100.0).c_str(), m.tension_samples);
+  return msg;
+}
+
 nlohmann::json metrics_to_json(const Metrics& m) {
   // Not measured (NaN or none): null.
   auto num = [](double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); };

@@ -124,6 +124,10 @@ class MetricsAccumulator {
 // Writes text to a file, creating its folder; throws with the path on failure.
 void write_text_file(const std::filesystem::path& path, const std::string& text);
 
+// The worst cable's ripple and HF share, commanded / true, in one line for
+// the console ("n/a" where not measured).
+[[nodiscard]] std::string smoothness_summary(const Metrics& m);
+
 [[nodiscard]] nlohmann::json metrics_to_json(const Metrics& m);
 [[nodiscard]] const char* log_csv_header() noexcept;
 void write_log_csv(const std::filesystem::path& path, const std::vector<LogRow>& rows);
