@@ -65,9 +65,15 @@ std::string fmt(double v, int prec = 3) {
 std::string table_row(const std::string& name, const Metrics& m) {
   if (m.diverged) return "| " + name + " | diverged | | | | | | | |\n";
   const Vec3 r = 1e3 * m.rms_position_error_m, x = 1e3 * m.max_position_error_m, v = m.max_velocity_error_pct;
-  // Smoothness, worst cable, commanded / true (not measured: n/a).
-  auto sm = [](double cmd, double tru, double scale, int prec) {
-    auto one = [&](double y) { return std::isnan(y) ? std::string("n/a") : fmt(scale * y, prec); };
+  // Smoothness, worst cable, commanded / true, 3 significant digits (not
+  // measured: n/a).
+  auto sm = [](double cmd, double tru, double scale) {
+    auto one = [scale](double y) {
+      if (std::isnan(y)) return std::string("n/a");
+      char b[32];
+      std::snprintf(b, sizeof b, "%.3g", scale * y);
+      return std::string(b);
+    };
     return one(cmd) + " / " + one(tru);
   };
   const TensionSmoothness &sc = m.tension_cmd_smoothness, &st = m.tension_true_smoothness;
@@ -77,7 +83,7 @@ std::string table_row(const std::string& name, const Metrics& m) {
      << fmt(v.z(), 2) << " | " << (m.time_to_1mm_s ? fmt(*m.time_to_1mm_s) : std::string("never")) << " | "
      << m.tension_infeasible_cycles << " (" << m.tension_infeasible_cycles_after_settle << ") | "
      << fmt(m.tension_min_N, 2) << " .. " << fmt(m.tension_max_N, 1) << " | "
-     << sm(sc.worst_ripple_N, st.worst_ripple_N, 1.0, 3) << " | " << sm(sc.worst_hf_share, st.worst_hf_share, 100.0, 2)
+     << sm(sc.worst_ripple_N, st.worst_ripple_N, 1.0) << " | " << sm(sc.worst_hf_share, st.worst_hf_share, 100.0)
      << " |\n";
   return os.str();
 }
