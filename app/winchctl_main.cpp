@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "app/outputs.hpp"
@@ -28,6 +29,7 @@ struct Args {
               controller_str = "do-nftsmc", plant_str = "ideal", can_ifaces, trajectory_csv, candump_path, replay_path;
   Outputs out;
   double rate_hz = 0.0, duration_s = 20.0;
+  std::optional<double> settle_s;
   bool sim = false, realtime = false;
   bool scenario_given = false, trajectory_given = false, duration_given = false;
   RealtimeRequest rt;
@@ -82,6 +84,7 @@ int run_simulated(const RigConfig& cfg, Args& a, double rate) {
   req.realtime = a.realtime;
   req.rt = a.rt;
   req.candump_path = a.candump_path;
+  req.settle_s = a.settle_s;
   return run_sim(cfg, sc, req, a.out);
 }
 
@@ -129,6 +132,10 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   CLI::Option* duration_opt = app.add_option("--duration", a.duration_s, "tracking time, s (--trajectory: its length)")
                                   ->check(CLI::PositiveNumber);
+  app.add_option("--settle", a.settle_s,
+                 "with --sim: steady-state metrics from this trajectory time, s (default: the scenario's; a "
+                 "--trajectory's: 0)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--rt-priority", a.rt.fifo_priority, "SCHED_FIFO priority 1..99 (0: default scheduler)")
       ->check(CLI::Range(0, 99));
   app.add_option("--cpu", a.rt.cpu, "pin the loop to this CPU");

@@ -126,7 +126,7 @@ FirmwareSimOptions sim_options(const Scenario& sc, const SimRequest& req) {
   opt.firmware.rate_hz = req.rate_hz;
   opt.firmware.tracking_duration_s = req.duration_s;
   opt.realtime = req.realtime;
-  opt.settle_s = sc.settle_s;
+  opt.settle_s = req.settle_s.value_or(sc.settle_s);
   opt.keep_log = false;
   opt.stop_flag = &g_stop;
   opt.abort_flag = &g_abort;

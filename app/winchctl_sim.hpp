@@ -3,6 +3,7 @@
 // plots (and, for the plots, the same run with FTSMC for the paper's Fig. 4).
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "app/outputs.hpp"
@@ -18,10 +19,11 @@ struct SimRequest {
   PlantKind plant = PlantKind::kIdeal;
   ControllerKind controller = ControllerKind::kDoNftsmc;
   double rate_hz = 1000.0;
-  double duration_s = 20.0;  // tracking time
-  bool realtime = false;     // pace by CLOCK_MONOTONIC (the loop-timing benchmark)
-  RealtimeRequest rt{};      // with realtime: SCHED_FIFO and the CPU, as on a rig
-  std::string candump_path;  // record the firmware's end of every bus ("" : none)
+  double duration_s = 20.0;        // tracking time
+  bool realtime = false;           // pace by CLOCK_MONOTONIC (the loop-timing benchmark)
+  RealtimeRequest rt{};            // with realtime: SCHED_FIFO and the CPU, as on a rig
+  std::string candump_path;        // record the firmware's end of every bus ("" : none)
+  std::optional<double> settle_s;  // steady-state metrics from this trajectory time (default: the scenario's)
 };
 
 // Runs it; returns the process exit code (0 STOPPED, 1 otherwise, 128 + the

@@ -12,9 +12,11 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "app/compare.hpp"
 #include "app/scenario_choice.hpp"
@@ -70,7 +72,7 @@ void print_summary(const Metrics& m) {
 struct RunArgs {
   std::string config_path = "config/paper.yaml", scenario_name = "paper", plant_str = "ideal",
               controller_str = "do-nftsmc", metrics_path, log_path, plots_dir, gains_path, trajectory_csv;
-  double rate_hz = 1000.0, duration_s = 0.0, settle_s = -1.0, velocity_cutoff_hz = 0.0, latency_s = 0.0;
+  double rate_hz = 1000.0, duration_s = 0.0, settle_s = -1.0, velocity_cutoff_hz = 0.0, latency_s = -1.0;
   void add(CLI::App* run) {
     run->add_option("--config", config_path, "rig file (YAML)")->check(CLI::ExistingFile);
     run->add_option("--scenario", scenario_name, "paper | paper-smooth | payload | hold");
@@ -86,7 +88,9 @@ struct RunArgs {
         ->check(CLI::PositiveNumber);
     run->add_option("--settle", settle_s, "steady-state metrics from this time, s (default: the scenario's, 5 s)");
     run->add_option("--velocity-cutoff", velocity_cutoff_hz, "velocity estimate low-pass cutoff, Hz (0 = none)");
-    run->add_option("--latency-compensation", latency_s, "predict the position forward by this known sample age, s")
+    run->add_option(
+           "--latency-compensation", latency_s,
+           "predict the position forward by this known sample age, s (default: the rig file's can.encoder_latency_s)")
         ->check(CLI::NonNegativeNumber);
     run->add_option("--metrics", metrics_path, "write metrics JSON here");
     run->add_option("--log", log_path, "write the per-period CSV log here");
@@ -97,16 +101,30 @@ struct RunArgs {
 
 struct CompareArgs {
   std::string cmp_config = "config/paper.yaml", cmp_out = "docs/results.md", cmp_gains = "config/gains/tuned.yaml";
+  std::string cmp_cases = "paper";
+  std::vector<std::string> cmp_trajectories;
+  std::vector<double> cmp_rates{1000.0};
   void add(CLI::App* cmp) {
     cmp->add_option("--config", cmp_config)->check(CLI::ExistingFile);
     cmp->add_option("--gains", cmp_gains, "gains file ('' for the config's own)");
-    cmp->add_option("--out", cmp_out, "Markdown file to write ('' for stdout only)");
+    cmp->add_option("--out", cmp_out,
+                    "Markdown file whose section for this rig (between its winchsim compare markers) is replaced; "
+                    "'' for stdout only");
+    cmp->add_option("--cases", cmp_cases, "paper (the paper's experiment) | rig (the --trajectory files)")
+        ->check(CLI::IsMember({"rig", "paper"}));
+    cmp->add_option("--trajectory", cmp_trajectories, "with --cases rig: CSV trajectories (repeat)")
+        ->check(CLI::ExistingFile);
+    cmp->add_option("--rates", cmp_rates,
+                    "with --cases rig: control rates, Hz (the first also runs the robustness cases)")
+        ->delimiter(',');
   }
   [[nodiscard]] int exec() const;
 };
 
 struct TuneArgs {
   std::string tune_config = "config/paper.yaml", tune_out = "config/gains/tuned.yaml", tune_controllers = "all";
+  std::string tune_cases = "rig";
+  bool tune_from_defaults = false;
   int tune_budget = 200;
   unsigned tune_seed = 1;
   void add(CLI::App* tune) {
@@ -115,6 +133,12 @@ struct TuneArgs {
     tune->add_option("--budget", tune_budget, "closed-loop evaluations per law")->check(CLI::PositiveNumber);
     tune->add_option("--seed", tune_seed, "random seed");
     tune->add_option("--controllers", tune_controllers, "comma list or 'all'");
+    tune->add_option("--cases", tune_cases,
+                     "tuning cases: rig (the rig's own plant and sensors, scaled scenarios, robustness variants) | "
+                     "paper (the paper rig's experiment)")
+        ->check(CLI::IsMember({"rig", "paper"}));
+    tune->add_flag("--from-defaults", tune_from_defaults,
+                   "start from the documented defaults (control/controller.hpp), not the rig file's gains");
   }
   [[nodiscard]] int exec() const;
 };
@@ -161,7 +185,7 @@ int RunArgs::exec() const {
   if (duration_s > 0) opt.duration_s = duration_s;
   if (settle_s >= 0) opt.settle_s = settle_s;
   opt.cycle.velocity_cutoff_hz = velocity_cutoff_hz;
-  opt.cycle.latency_compensation_s = latency_s;
+  opt.cycle.latency_compensation_s = latency_s >= 0.0 ? latency_s : cfg.can.encoder_latency_s;
   opt.keep_log = !log_path.empty() || !plots_dir.empty();
   const RunResult res = run_closed_loop(cfg.model, cfg.gains, cfg.sim, sc, opt);
   print_summary(res.metrics);
@@ -198,11 +222,20 @@ int RunArgs::exec() const {
 int CompareArgs::exec() const {
   RigConfig cfg = load_rig_config(cmp_config);
   if (!cmp_gains.empty()) load_gains_file(cmp_gains, cfg.gains);
-  const std::string md = compare_controllers(cfg, cmp_gains.empty() ? std::string("config defaults") : cmp_gains);
+  TuningSet set = TuningSet::kPaper;
+  if (!parse_tuning_set(cmp_cases, set)) throw std::invalid_argument("unknown --cases '" + cmp_cases + "'");
+  if (set == TuningSet::kRig && cmp_trajectories.empty())
+    throw std::invalid_argument("--cases rig needs at least one --trajectory");
+  const std::vector<std::filesystem::path> trajectories(cmp_trajectories.begin(), cmp_trajectories.end());
+  const std::vector<CompareCase> cases = reported_cases(cfg, set, trajectories, cmp_rates);
+  const std::string md = compare_controllers(cfg, cmp_gains.empty() ? std::string("the rig file's own") : cmp_gains,
+                                             cases, set == TuningSet::kPaper);
   std::cout << md;
   if (!cmp_out.empty()) {
-    write_text_file(cmp_out, md);
-    std::fprintf(stderr, "wrote %s\n", cmp_out.c_str());
+    std::string doc;
+    if (std::ifstream in(cmp_out); in) doc.assign(std::istreambuf_iterator<char>(in), {});
+    write_text_file(cmp_out, replace_section(doc, cfg.source.stem().string(), md));
+    std::fprintf(stderr, "wrote the %s section of %s\n", cfg.source.stem().string().c_str(), cmp_out.c_str());
   }
   return 0;
 }
@@ -210,7 +243,10 @@ int CompareArgs::exec() const {
 // winchsim tune: random search of each law's gains, written as a gains file.
 int TuneArgs::exec() const {
   RigConfig cfg = load_rig_config(tune_config);
-  return tune_gains(cfg, tune_controllers, tune_budget, tune_seed, tune_out);
+  if (tune_from_defaults) cfg.gains = ControllerGains{};
+  TuningSet set = TuningSet::kRig;
+  if (!parse_tuning_set(tune_cases, set)) throw std::invalid_argument("unknown --cases '" + tune_cases + "'");
+  return tune_gains(cfg, tune_controllers, tune_budget, tune_seed, tune_out, set);
 }
 
 // winchsim serve: the simulated rig in real time on CAN interfaces until its duration or a signal.

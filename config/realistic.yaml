@@ -100,13 +100,57 @@ rig:
     # is armed: a disarmed winch holds its cable (docs/safety.md).
     brake: true
 
+# Gains per unit mass (control/controller.hpp), one set per law for every
+# control rate, from `winchsim tune --config config/realistic.yaml --cases rig
+# --budget 250 --seed 1 --from-defaults`: on the rig's own winch plant and sensor path, the
+# workspace-scaled tune-box-* scenarios, nominal and with plant mass +-20 %,
+# cable EA +-30 % and each sensor effect toggled; the cost weighs tracking
+# and the tensions' smoothness (docs/derivation.md section 9). Never tuned on
+# the reported trajectories. Figures: docs/results.md, "Realistic rig".
 controllers:
-  # Gains are per unit mass (controller.hpp) and carry over from the 1 kg rig,
-  # except the observer gain rho (kg/s): bandwidth rho / m. rho = 40 kg/s
-  # keeps the default 20 rad/s observer bandwidth for the 2 kg grab.
-  # Not tuned on this rig: run `winchsim tune` and load a gains file.
   do-nftsmc:
-    rho_kg_per_s: 40.0
+    alpha: 4.983639524735628
+    beta: 5.834810317725175
+    gamma: 0.5
+    p: 7
+    q: 5
+    k_switch_mps2: 0.026185041320724845
+    boundary_layer: 0.0015358024954396769
+    k_linear_per_s2: 498.9998266240299
+    rho_kg_per_s: 14.912721398160368
+    velocity_linear_mps: 0.2894819764543012
+  nftsmc:
+    alpha: 24.83607503011776
+    beta: 9.157294498830518
+    gamma: 0.5
+    p: 7
+    q: 5
+    k_switch_mps2: 0.5720775586599613
+    boundary_layer: 0.011789782469353357
+    k_linear_per_s2: 990.6547625529959
+    velocity_linear_mps: 0.3
+  paper:
+    alpha: 0.14123473030680145
+    beta: 3.953936478108536
+    gamma: 0.5
+    p: 7
+    q: 5
+    k_switch_mps2: 19.341239341868086
+    boundary_layer: 0.0002461285227397945
+    xi_floor_mps: 0.001
+    rho_kg_per_s: 0.5356787176140558
+  ftsmc:
+    a_per_s: 12.541892001714551
+    b: 0.41837166660336084
+    p: 7
+    q: 5
+    k_switch_mps2: 6.8806547723605815
+    boundary_layer: 0.9470035087007498
+    k_linear_per_s: 5.109224595434346
+    e_floor_m: 1e-04
+  pd:
+    kp_per_s2: 2301.5261869287397
+    kd_per_s: 15.97243790914248
 
 sim:
   substep_s: 2.0e-4       # RK4; the stiffest mode (drum on cable, ~70-100 Hz) is well resolved
@@ -139,3 +183,8 @@ can:
   heartbeat_timeout_s: 0.35
   encoder_period_s: 0.001
   watchdog_timeout_s: 0.05
+  # The encoder estimates' age on arrival that no timestamp shows: the one
+  # period of the sensor path (sim.sensors.measurement_delay_periods at
+  # 1 kHz; on the real drives their sample-to-send time, to be identified):
+  # the control cycle predicts the position forward by it.
+  encoder_latency_s: 0.001

@@ -34,6 +34,11 @@ struct CanConfig {
   double heartbeat_timeout_s = 0.35;  // firmware: a drive silent this long is lost
   double encoder_period_s = 0.001;    // drives' cyclic Get_Encoder_Estimates period (encoder_msg_rate_ms)
   double watchdog_timeout_s = 0.05;   // drives idle the axis if setpoints stop this long (0 = off)
+  // The age an encoder estimate already has when the firmware receives it,
+  // which no receive timestamp shows (the drive's sampling-to-send and the
+  // sensor path's fixed delay): the control cycle predicts the position
+  // forward by it (CycleSettings::latency_compensation_s). 0: none.
+  double encoder_latency_s = 0.0;
 };
 
 }  // namespace cdpr

@@ -196,15 +196,15 @@ void tune_box_lissajous_scenario(Scenario& sc, const RigModel& model) {
 }
 
 void tune_box_steps_scenario(Scenario& sc, const RigModel& model) {
-  // Tuning only, any rig: rest-to-rest moves at 80 % of the limits from home
-  // to a top corner region (90 % of the half-extent), along the top front
-  // edge (short cables: the stiffest drum-on-cable modes), down to a low
-  // back corner, home; a payload of 30 % of the mass picked up on the way.
+  // Tuning only, any rig: rest-to-rest moves at 90 % of the limits from home
+  // to a top corner (94 % of the half-extent), along the top front edge
+  // (short cables: the stiffest drum-on-cable modes), down to a low back
+  // corner, home; a payload of 30 % of the mass picked up on the way.
   const Box box = box_of(model);
-  const Vec3 h = box.half_m;
-  const std::array<Vec3, 5> points{model.p_WHome, box.centre_m + Vec3(-0.9 * h.x(), -0.9 * h.y(), 0.9 * h.z()),
-                                   box.centre_m + Vec3(0.9 * h.x(), -0.9 * h.y(), 0.9 * h.z()),
-                                   box.centre_m + Vec3(0.9 * h.x(), 0.9 * h.y(), -0.8 * h.z()), model.p_WHome};
+  const Vec3 h = 0.94 * box.half_m;
+  const std::array<Vec3, 5> points{model.p_WHome, box.centre_m + Vec3(-h.x(), -h.y(), h.z()),
+                                   box.centre_m + Vec3(h.x(), -h.y(), h.z()),
+                                   box.centre_m + Vec3(h.x(), h.y(), -0.85 * h.z()), model.p_WHome};
   constexpr double kDwell_s = 1.5;
   std::vector<PiecewiseTrajectory::Segment> segments;
   double t_s = 0.0;
@@ -212,7 +212,7 @@ void tune_box_steps_scenario(Scenario& sc, const RigModel& model) {
     TrajectorySample from, to;
     from.p_WD_m = points[i];
     to.p_WD_m = points[i + 1];
-    const double move_s = quintic_duration_s(points[i], points[i + 1], box, 0.8);
+    const double move_s = quintic_duration_s(points[i], points[i + 1], box, 0.9);
     auto q = std::make_shared<QuinticTrajectory>(t_s, move_s, from, to);
     segments.push_back({t_s, q.get()});
     sc.storage.push_back(q);

@@ -3,7 +3,7 @@ include(GoogleTest)
 # One gtest executable per test file: <module>_<file>, e.g. control_test_kinematics.
 # Every test carries its layer label (one label: gtest_discover_tests keeps
 # only the first element of a LABELS list):
-#   unit  : fast, pure functions            (tests/control, tests/loader, tests/hal)
+#   unit  : fast, pure functions            (tests/control, tests/loader, tests/hal, tests/app)
 #   sim   : closed-loop simulation tests    (tests/sim, tests/firmware)
 #   hil   : the real kernel CAN stack on vcan (through tools/vcan-vm where the
 #           kernel has no CAN): one VM boot (hil.vm_session), one check per behaviour
@@ -56,6 +56,7 @@ cdpr_add_test_dir(loader "unit" cdpr_loader)
 cdpr_add_test_dir(hal "unit" cdpr_hal)
 cdpr_add_test_dir(sim "sim" cdpr_app)
 cdpr_add_test_dir(firmware "sim" cdpr_app)
+cdpr_add_test_dir(app "unit" cdpr_app)
 # The fault-injection campaign (docs/safety.md): ctest -L faults
 cdpr_add_test_dir(faults "faults" cdpr_app)
 # The one-hour soak on the virtual clock (docs/safety.md): ctest -L soak

@@ -86,6 +86,20 @@ expect_refusal "paper-smooth with no tolerance for a stop's force shortfall" \
 "$winchctl" --config config/realistic.yaml --sim --trajectory config/trajectories/realistic_loop.csv --duration 16 \
   > "$out/realistic_stops.txt" 2>&1
 check "realistic_loop.csv on realistic.yaml: its stops at the default 15 m/s^2 pass" test $? -eq 0
+# The corner trajectory is as fast as the pre-motion checks accept: the
+# shipped one passes them, the same with its rises 5 points faster does not.
+"$winchctl" --config config/realistic.yaml --sim --plant winch --settle 2 \
+  --trajectory config/trajectories/realistic_corners.csv --metrics "$out/corners.json" > "$out/corners.txt" 2>&1
+check "realistic_corners.csv on realistic.yaml: accepted and flown (exit 0)" test $? -eq 0
+check "realistic_corners.csv: --settle 2 is the metrics' settle time" \
+  /usr/bin/python3 -c "import json,sys; sys.exit(json.load(open('$out/corners.json'))['settle_s'] != 2.0)"
+python3 tools/make_corner_trajectory.py --inset 0.05 --speed-fraction 0.95 --accel-fraction 0.95 \
+  --up-speed-fraction 0.8 > "$out/corners_fast.csv" 2>/dev/null
+expect_refusal "the corner trajectory with faster rises" "not every stop from it can be flown" \
+  --config config/realistic.yaml --sim --trajectory "$out/corners_fast.csv"
+cmp -s <(python3 tools/make_corner_trajectory.py --inset 0.05 --speed-fraction 0.95 --accel-fraction 0.95 \
+  --up-speed-fraction 0.75 2>/dev/null) config/trajectories/realistic_corners.csv
+check "realistic_corners.csv is what tools/make_corner_trajectory.py writes" test $? -eq 0
 "$winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --sim --scenario paper-smooth --duration 20 \
   > "$out/stops.txt" 2>&1
 check "paper-smooth at 5 m/s^2: accepted, and the hardest stop's shortfall is printed" \

@@ -98,6 +98,7 @@ void expect_can_equal(const CanConfig& a, const CanConfig& b) {
   EXPECT_EQ(a.heartbeat_period_s, b.heartbeat_period_s);
   EXPECT_EQ(a.heartbeat_timeout_s, b.heartbeat_timeout_s);
   EXPECT_EQ(a.encoder_period_s, b.encoder_period_s);
+  EXPECT_EQ(a.encoder_latency_s, b.encoder_latency_s);
   EXPECT_EQ(a.watchdog_timeout_s, b.watchdog_timeout_s);
 }
 
@@ -190,13 +191,17 @@ TEST(ShippedConfig, RealisticYamlLoadsWithItsDocumentedNumbers) {
     // The motor can hold T_max: the tension limit is the binding one.
     EXPECT_LE(m.tension_max_N * w.drum_radius_m / w.gear_ratio, w.motor_torque_limit_Nm);
   }
-  EXPECT_EQ(cfg.gains.do_nftsmc.rho_kg_per_s, 40.0);
-  EXPECT_EQ(cfg.gains.do_nftsmc.beta, NftsmcGains{}.beta);  // not set: default
+  // The tuned gains (winchsim tune --cases rig): do-nftsmc bounds its
+  // velocity power's slope.
+  EXPECT_GT(cfg.gains.do_nftsmc.velocity_linear_mps, 0.0);
+  EXPECT_NE(cfg.gains.do_nftsmc.beta, NftsmcGains{}.beta);
   EXPECT_TRUE(cfg.sim.sensors.quantise_encoders);
   EXPECT_EQ(cfg.sim.sensors.encoder_pll_bandwidth_rad_s, 1000.0);
   EXPECT_EQ(cfg.sim.sensors.measurement_delay_periods, 1);
   EXPECT_EQ(cfg.sim.sensors.command_delay_periods, 1);
-  expect_can_equal(cfg.can, CanConfig{});  // two 1 Mbit/s buses, drives 0, 1 on A and 2, 3 on B
+  CanConfig can;
+  can.encoder_latency_s = 0.001;   // the sensor path's one period
+  expect_can_equal(cfg.can, can);  // two 1 Mbit/s buses, drives 0, 1 on A and 2, 3 on B
 }
 
 // ---------------------------------------------------------------------------

@@ -1,0 +1,158 @@
+// The realistic rig (config/realistic.yaml) with the gains shipped in it:
+// every law in torque mode at 1 kHz on the winch plant with every sensor
+// effect, on the pick-and-place loop and on the corner trajectory, in the
+// closed-loop runner (winchsim run) and through the firmware over the bus
+// (winchctl --sim). The figures are deterministic; the bounds are issue 10's
+// targets (docs/results.md "Realistic rig").
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "app/scenario_choice.hpp"
+#include "app/sim_run.hpp"
+#include "loader/config.hpp"
+#include "sim/runner.hpp"
+
+namespace cdpr {
+namespace {
+
+const std::filesystem::path kSource = CDPR_SOURCE_DIR;
+
+RigConfig realistic() { return load_rig_config(kSource / "config/realistic.yaml"); }
+
+Scenario trajectory(const RigConfig& cfg, const char* csv) {
+  return choose_scenario("csv", cfg.model, kSource / "config/trajectories" / csv);
+}
+
+Metrics run(const RigConfig& cfg, const char* csv, ControllerKind law) {
+  RunOptions opt;
+  opt.plant = PlantKind::kWinch;
+  opt.controller = law;
+  opt.settle_s = 2.0;
+  opt.keep_log = false;
+  opt.cycle.latency_compensation_s = cfg.can.encoder_latency_s;  // as winchsim run does
+  return run_closed_loop(cfg.model, cfg.gains, cfg.sim, trajectory(cfg, csv), opt).metrics;
+}
+
+// Through the firmware; payload_fraction > 0: the grab takes on that share
+// of its mass as TRACKING starts (1.266 s after power-up on this rig: the
+// pretension and its checks run with the mass the rig file states).
+constexpr double kTrackingStart_s = 1.266;
+Metrics run_firmware(const RigConfig& cfg, const char* csv, double payload_fraction = 0.0) {
+  FirmwareSimOptions opt;
+  opt.plant = PlantKind::kWinch;
+  opt.keep_log = false;
+  opt.settle_s = 2.0;
+  Scenario sc = trajectory(cfg, csv);
+  sc.disturbance.added_mass_kg = payload_fraction * cfg.model.mass_kg;
+  sc.disturbance.pickup_time_s = kTrackingStart_s;
+  const FirmwareSimResult r = run_firmware_sim(cfg, sc, opt);
+  EXPECT_EQ(r.final_state, FirmwareState::kStopped) << csv;
+  EXPECT_NEAR(r.boot_to_tracking_s, kTrackingStart_s, 1e-9) << csv;
+  return r.metrics;
+}
+
+// Issue 10's targets for do-nftsmc: RMS <= rms_max_m per axis, ripple <=
+// 0.1 N and HF <= 1 % on every cable, commanded and true, no infeasible
+// cycle after settling.
+void expect_smooth_and_tracking(const Metrics& m, const Vec3& rms_max_m, const std::string& what) {
+  SCOPED_TRACE(what);
+  ASSERT_FALSE(m.diverged);
+  for (int i = 0; i < 3; ++i) EXPECT_LE(m.rms_position_error_m(i), rms_max_m(i)) << "axis " << i;
+  EXPECT_EQ(m.tension_infeasible_cycles_after_settle, 0);
+  for (const TensionSmoothness* s : {&m.tension_cmd_smoothness, &m.tension_true_smoothness}) {
+    EXPECT_LE(s->worst_ripple_N, 0.1);
+    EXPECT_LE(s->worst_hf_share, 0.01);
+  }
+}
+
+class RealisticRig : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RealisticRig, DoNftsmcTracksWithinHalfAMillimetreWithSmoothTensions) {
+  const RigConfig cfg = realistic();
+  expect_smooth_and_tracking(run(cfg, GetParam(), ControllerKind::kDoNftsmc), Vec3::Constant(0.5e-3), "winchsim run");
+}
+
+TEST_P(RealisticRig, DoNftsmcKeepsItsFiguresWithTwentyPercentMoreMass) {
+  const RigConfig cfg = realistic();
+  const Metrics nominal = run(cfg, GetParam(), ControllerKind::kDoNftsmc);
+  ASSERT_FALSE(nominal.diverged);
+  RigConfig heavy = cfg;
+  heavy.sim.model_error.mass_fraction = 0.2;
+  expect_smooth_and_tracking(run(heavy, GetParam(), ControllerKind::kDoNftsmc), 2.0 * nominal.rms_position_error_m,
+                             "plant mass +20 %");
+}
+
+INSTANTIATE_TEST_SUITE_P(Trajectories, RealisticRig, ::testing::Values("realistic_loop.csv", "realistic_corners.csv"),
+                         [](const ::testing::TestParamInfo<const char*>& p) {
+                           return std::string(p.param).substr(0, std::string(p.param).find('.'));
+                         });
+
+// The pick-and-place loop meets every target in both runners, robustness
+// included. (On the corner trajectory, cable EA -30 % in winchsim run and
+// the firmware run's ripple do not yet: docs/results.md.)
+TEST(RealisticRigLoop, DoNftsmcKeepsItsFiguresWithThirtyPercentSofterCables) {
+  const RigConfig cfg = realistic();
+  const Metrics nominal = run(cfg, "realistic_loop.csv", ControllerKind::kDoNftsmc);
+  RigConfig soft = cfg;
+  soft.sim.model_error.cable_stiffness_fraction = -0.3;
+  expect_smooth_and_tracking(run(soft, "realistic_loop.csv", ControllerKind::kDoNftsmc),
+                             2.0 * nominal.rms_position_error_m, "cable EA -30 %");
+}
+
+TEST(RealisticRigLoop, DoNftsmcThroughTheFirmwareMeetsEveryTargetWithAPayloadAndSofterCables) {
+  const RigConfig cfg = realistic();
+  const Metrics nominal = run_firmware(cfg, "realistic_loop.csv");
+  expect_smooth_and_tracking(nominal, Vec3::Constant(0.5e-3), "winchctl --sim");
+  expect_smooth_and_tracking(run_firmware(cfg, "realistic_loop.csv", 0.2), 2.0 * nominal.rms_position_error_m,
+                             "20 % payload from the start of TRACKING");
+  RigConfig soft = cfg;
+  soft.sim.model_error.cable_stiffness_fraction = -0.3;
+  expect_smooth_and_tracking(run_firmware(soft, "realistic_loop.csv"), 2.0 * nominal.rms_position_error_m,
+                             "cable EA -30 %");
+}
+
+TEST(RealisticRigCorners, DoNftsmcThroughTheFirmwareTracksWithinHalfAMillimetre) {
+  const RigConfig cfg = realistic();
+  const Metrics m = run_firmware(cfg, "realistic_corners.csv");
+  ASSERT_FALSE(m.diverged);
+  for (int i = 0; i < 3; ++i) EXPECT_LE(m.rms_position_error_m(i), 0.5e-3) << "axis " << i;
+  EXPECT_EQ(m.tension_infeasible_cycles_after_settle, 0);
+}
+
+// Every shipped law holds the realistic rig on both trajectories at 1 kHz
+// with the rig file's gains (none diverges); all but `paper` within 5 cm
+// RMS, `paper` (chattering between the tension limits, docs/results.md)
+// within 20 cm.
+TEST(RealisticRigLaws, EveryOtherShippedLawStaysStable) {
+  const RigConfig cfg = realistic();
+  for (const char* csv : {"realistic_loop.csv", "realistic_corners.csv"}) {
+    for (ControllerKind law :
+         {ControllerKind::kPaper, ControllerKind::kFtsmc, ControllerKind::kNftsmc, ControllerKind::kPd}) {
+      SCOPED_TRACE(std::string(csv) + " " + std::string(controller_name(law)));
+      const Metrics m = run(cfg, csv, law);
+      EXPECT_FALSE(m.diverged);
+      ASSERT_TRUE(m.rms_position_error_m.allFinite());
+      EXPECT_LT(m.rms_position_error_m.norm(), law == ControllerKind::kPaper ? 0.2 : 0.05);
+    }
+  }
+}
+
+TEST(RealisticRigPretension, AGrabHeavierThanTheRigFileSaysIsRefusedBeforeTracking) {
+  // 20 % more mass than rig.mass_kg from power-up: PRETENSION's holding
+  // tensions do not lift it off its support, so the direction check sees
+  // no cable shorten and refuses (nothing tracks). A known limitation of
+  // the open-loop check (docs/results.md), pinned here.
+  RigConfig cfg = realistic();
+  cfg.sim.model_error.mass_fraction = 0.2;
+  FirmwareSimOptions opt;
+  opt.plant = PlantKind::kWinch;
+  opt.keep_log = false;
+  const FirmwareSimResult r = run_firmware_sim(cfg, trajectory(cfg, "realistic_loop.csv"), opt);
+  EXPECT_EQ(r.final_state, FirmwareState::kFault);
+  EXPECT_EQ(r.fault, FirmwareFault::kDirectionCheck);
+  EXPECT_EQ(r.metrics.samples, 0);
+}
+
+}  // namespace
+}  // namespace cdpr
