@@ -3,7 +3,7 @@
 // samples, and the store that keeps a run's steady-state samples for them.
 //
 // Definitions, for one cable's samples x_0 .. x_{N-1} at fs (>= 1 kHz in
-// both runners, whatever the control rate; docs/results.md "Smoothness"):
+// both runners, whatever the control rate; docs/metrics.md):
 //
 //   ripple, tension_ripple_N: the RMS of x_n minus its centred moving
 //     average over W = 2h + 1 samples spanning kRippleWindow_s (50 ms):

@@ -81,7 +81,7 @@ def write_csv(path, rows, columns=COLUMNS, extra_col=False):
                         for v in r])
 
 
-# The metrics JSON's smoothness group (docs/results.md, "Smoothness").
+# The metrics JSON's smoothness group (docs/metrics.md).
 SMOOTHNESS = {
     "sample_rate_hz": 1000.0, "samples": 5000, "samples_over_capacity": 0,
     "commanded": {"tension_ripple_N": {"cables": [0.01, 0.02, 0.03, 0.04],
