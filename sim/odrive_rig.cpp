@@ -318,14 +318,10 @@ void SimulatedRig::step_plant(double t_s, double dt_s) noexcept {
   // whatever the axes do: a disarmed winch without a brake lets it fall.
   // The plant in n sub-intervals (n = 1: one advance over dt_s), its true
   // tensions taken at the start of each.
-  const std::size_t n = tension_samples_N_.size();
   if (airborne) {
     if (std::isfinite(dt_s) && dt_s > 0.0) {
-      const double h_s = dt_s / static_cast<double>(n);
-      for (std::size_t j = 0; j < n; ++j) {
-        tension_samples_N_[j] = plant_->truth().tension_N;
-        plant_->advance(t_s + static_cast<double>(j) * h_s, h_s, torque_Nm, disturbance_);
-      }
+      advance_sampling_tensions(*plant_, t_s, dt_s, torque_Nm, disturbance_, plant_->truth().tension_N,
+                                tension_samples_N_);
       held_ = false;
       ++counters_.plant_steps;
     } else {

@@ -26,6 +26,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <span>
 
 #include "control/rig_model.hpp"
 #include "control/types.hpp"
@@ -113,6 +114,15 @@ class Plant {
   std::array<bool, kNumCables> braked_{};
   Vec4 slip_m_ = Vec4::Zero();
 };
+
+// Advances `plant` over [t_s, t_s + period_s] in n = tension_N.size() >= 1
+// equal sub-intervals with the torques held (n = 1: one advance() over the
+// period), writing the true cable tensions at the start of each into
+// tension_N: tension_N[0] = tension_now_N (the caller's truth() of now, not
+// evaluated again), the others from truth() between the pieces. Both
+// runners' smoothness samples (docs/metrics.md). Allocates nothing.
+void advance_sampling_tensions(Plant& plant, double t_s, double period_s, const Vec4& motor_torque_Nm,
+                               const Disturbance& d, const Vec4& tension_now_N, std::span<Vec4> tension_N) noexcept;
 
 class IdealPlant final : public Plant {
  public:

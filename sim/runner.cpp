@@ -96,13 +96,8 @@ class ClosedLoop {
     const double step_ns = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count());
 
     const CycleTelemetry& tm = cycle_.telemetry();
-    const Vec4 torque_Nm = command_delay_.push(cycle_.motor_torque_Nm());
-    const std::size_t n = tension_samples_N_.size();
-    const double h_s = dt_s_ / static_cast<double>(n);
-    for (std::size_t j = 0; j < n; ++j) {
-      tension_samples_N_[j] = j == 0 ? before.tension_N : plant_->truth().tension_N;
-      plant_->advance(t_s + static_cast<double>(j) * h_s, h_s, torque_Nm, disturbance_);
-    }
+    advance_sampling_tensions(*plant_, t_s, dt_s_, command_delay_.push(cycle_.motor_torque_Nm()), disturbance_,
+                              before.tension_N, tension_samples_N_);
     const PlantTruth after = plant_->truth();
 
     const Vec3 d_true_N =
