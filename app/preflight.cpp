@@ -1,6 +1,7 @@
 #include "app/preflight.hpp"
 
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "control/trajectory_verify.hpp"
@@ -8,6 +9,15 @@
 #include "firmware/firmware.hpp"
 
 namespace cdpr::winchctl {
+
+bool law_accepted(const RigConfig& cfg, ControllerKind law, const char* who) {
+  if (law_has_position_feedback(law) || cfg.model.drives.mode != DriveCommandMode::kTorque) return true;
+  std::fprintf(stderr,
+               "%s: controller %s closes no loop on the position: it runs only with a drive-loop command mode "
+               "(the rig file's drives.command_mode velocity or position; this one is torque)\n",
+               who, std::string(controller_name(law)).c_str());
+  return false;
+}
 
 bool trajectory_accepted(const RigConfig& cfg, const Trajectory& trajectory, double duration_s, double rate_hz,
                          const std::string& what) {

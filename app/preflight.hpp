@@ -7,6 +7,7 @@
 #include <span>
 #include <string>
 
+#include "control/controller.hpp"
 #include "control/trajectory.hpp"
 #include "loader/config.hpp"
 
@@ -28,5 +29,10 @@ namespace cdpr::winchctl {
                                      std::span<const std::size_t> iface_of_bus = {},
                                      std::span<const std::string> iface_names = {},
                                      DriveCommandMode mode = DriveCommandMode::kTorque);
+
+// The law against the rig file's command mode: ff (no position feedback)
+// only with a drive-loop mode. Prints why it refuses (who: "winchctl",
+// "winchsim"); false: refuse before anything is sent.
+[[nodiscard]] bool law_accepted(const RigConfig& cfg, ControllerKind law, const char* who);
 
 }  // namespace cdpr::winchctl

@@ -4,7 +4,9 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
+#include "control/controller.hpp"
 #include "control/rig_model.hpp"
 #include "sim/scenario.hpp"
 
@@ -16,5 +18,12 @@ namespace cdpr {
 // std::invalid_argument on an unknown name).
 [[nodiscard]] Scenario choose_scenario(const std::string& name, const RigModel& model,
                                        const std::filesystem::path& trajectory_csv);
+
+// Every law's name (kAllControllers), for a command line's --controller.
+[[nodiscard]] inline std::vector<std::string> controller_choices() {
+  std::vector<std::string> names;
+  for (ControllerKind k : kAllControllers) names.emplace_back(controller_name(k));
+  return names;
+}
 
 }  // namespace cdpr

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <memory>
 
+#include "control/kinematics.hpp"
+#include "control/tension_distribution.hpp"
 #include "firmware/periodic_loop.hpp"
 #include "hal/clock.hpp"
 #include "hal/virtual_bus.hpp"
@@ -216,7 +218,9 @@ bool FirmwareSimRun::record(const Period& p) {
              tm.cycle.tension_feasible, tm.cycle.fault != Fault::kNone && tm.cycle.fault != Fault::kTensionInfeasible,
              tm.cycle.fk_residual_m,
              std::nullopt);  // the firmware's step is not timed here
-    acc_.add_tension_samples(tm.tracking_t_s, tm.cycle.tension_cmd_N, rig_->tension_samples_N());
+    acc_.add_tension_samples(tm.tracking_t_s, tm.cycle.tension_cmd_N, rig_->tension_samples_N(),
+                             null_space_direction(structure_matrix(cable_jacobian(cfg_.model, p_mid))));
+    acc_.add_estimated_error(tm.tracking_t_s, tm.cycle.p_WG_law_m - ref.p_WD_m);
   }
   if (opt_.keep_log && res_.log.size() < res_.log.capacity()) {
     res_.log.push_back(LogRow{tm.tracking_t_s, p_mid, ref.p_WD_m, v_mid, ref.v_WD_mps, tm.cycle.tension_cmd_N,

@@ -61,6 +61,7 @@ int run_rig(const RigConfig& cfg, Args& a, double rate) {
   if (!trajectory_accepted(cfg, *sc.trajectory, a.duration_s, rate, what(a))) return 2;
   FirmwareSettings fs;
   if (!parse_controller_name(a.controller_str, fs.controller)) return 2;
+  if (!law_accepted(cfg, fs.controller, "winchctl")) return 2;
   fs.rate_hz = rate;
   fs.tracking_duration_s = a.duration_s;
   return run_on_can(cfg, sc, fs, a.can_ifaces, a.rt, a.out, a.candump_path);
@@ -79,6 +80,7 @@ int run_simulated(const RigConfig& cfg, Args& a, double rate) {
   if (!trajectory_accepted(cfg, *sc.trajectory, a.duration_s, rate, what(a))) return 2;
   SimRequest req;
   if (!parse_plant_name(a.plant_str, req.plant) || !parse_controller_name(a.controller_str, req.controller)) return 2;
+  if (!law_accepted(cfg, req.controller, "winchctl")) return 2;
   req.rate_hz = rate;
   req.duration_s = a.duration_s;
   req.realtime = a.realtime;
@@ -125,8 +127,9 @@ int main(int argc, char** argv) {
       app.add_option("--trajectory", a.trajectory_csv,
                      "CSV waypoints t_s,x_m,y_m,z_m instead of a scenario (validated; on a rig it must start at home)")
           ->check(CLI::ExistingFile);
-  app.add_option("--controller", a.controller_str, "do-nftsmc | paper | ftsmc | nftsmc | pd")
-      ->check(CLI::IsMember({"do-nftsmc", "paper", "ftsmc", "nftsmc", "pd"}));
+  app.add_option("--controller", a.controller_str,
+                 "do-nftsmc | paper | ftsmc | nftsmc | pd | ff (ff: the drive-loop baseline, a drive-loop mode only)")
+      ->check(CLI::IsMember(controller_choices()));
   app.add_option("--plant", a.plant_str, "with --sim: ideal | winch")->check(CLI::IsMember({"ideal", "winch"}));
   app.add_option("--rate", a.rate_hz, "control rate, Hz (default: 1000 with two buses, 500 with one)")
       ->check(CLI::PositiveNumber);

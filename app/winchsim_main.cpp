@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "app/compare.hpp"
+#include "app/preflight.hpp"
 #include "app/scenario_choice.hpp"
 #include "app/serve.hpp"
 #include "app/sim_run.hpp"
@@ -81,8 +82,10 @@ struct RunArgs {
     run->add_option("--trajectory", trajectory_csv, "CSV waypoints t_s,x_m,y_m,z_m (replaces the scenario's reference)")
         ->check(CLI::ExistingFile);
     run->add_option("--plant", plant_str, "ideal | winch")->check(CLI::IsMember({"ideal", "winch"}));
-    run->add_option("--controller", controller_str, "do-nftsmc | paper | ftsmc | nftsmc | pd")
-        ->check(CLI::IsMember({"do-nftsmc", "paper", "ftsmc", "nftsmc", "pd"}));
+    run->add_option(
+           "--controller", controller_str,
+           "do-nftsmc | paper | ftsmc | nftsmc | pd | ff (ff: the drive-loop baseline, a drive-loop mode only)")
+        ->check(CLI::IsMember(controller_choices()));
     run->add_option("--gains", gains_path, "gains file (controllers: section), e.g. config/gains/tuned.yaml")
         ->check(CLI::ExistingFile);
     run->add_option("--rate", rate_hz, "control rate, Hz")->check(CLI::PositiveNumber);
@@ -186,6 +189,7 @@ int RunArgs::exec() const {
   Scenario sc = choose_scenario(scenario_name, cfg.model, trajectory_csv);
   RunOptions opt;
   if (!parse_plant_name(plant_str, opt.plant) || !parse_controller_name(controller_str, opt.controller)) return 2;
+  if (!winchctl::law_accepted(cfg, opt.controller, "winchsim")) return 2;
   opt.rate_hz = rate_hz;
   if (duration_s > 0) opt.duration_s = duration_s;
   if (settle_s >= 0) opt.settle_s = settle_s;

@@ -164,6 +164,25 @@ class PdController final : public Controller {
   PdGains g_;
 };
 
+class FeedForwardController final : public Controller {
+ public:
+  explicit FeedForwardController(const RigModel& model) : model_(model) {}
+  ControllerKind kind() const noexcept override { return ControllerKind::kFeedForward; }
+  void reset(const ControlInput&) noexcept override {}
+
+  ControlOutput compute(const ControlInput& in) noexcept override {
+    ControlOutput out;
+    out.surface = in.p_WG_m - in.reference.p_WD_m;  // reported, not used
+    out.force_N = gravity_force_N(model_) + model_.mass_kg * in.reference.a_WD_mps2;
+    return out;
+  }
+
+  void commit(const ControlInput&, const Vec3&, double) noexcept override {}
+
+ private:
+  const RigModel& model_;
+};
+
 }  // namespace
 
 std::string_view controller_name(ControllerKind k) noexcept {
@@ -173,13 +192,13 @@ std::string_view controller_name(ControllerKind k) noexcept {
     case ControllerKind::kFtsmc: return "ftsmc";
     case ControllerKind::kNftsmc: return "nftsmc";
     case ControllerKind::kPd: return "pd";
+    case ControllerKind::kFeedForward: return "ff";
   }
   return "unknown";
 }
 
 bool parse_controller_name(std::string_view name, ControllerKind& out) noexcept {
-  for (ControllerKind k : {ControllerKind::kDoNftsmc, ControllerKind::kPaper, ControllerKind::kFtsmc,
-                           ControllerKind::kNftsmc, ControllerKind::kPd}) {
+  for (ControllerKind k : kAllControllers) {
     if (controller_name(k) == name) {
       out = k;
       return true;
@@ -195,6 +214,7 @@ std::unique_ptr<Controller> make_controller(ControllerKind kind, const RigModel&
     case ControllerKind::kPaper: return std::make_unique<PaperController>(model, gains.paper);
     case ControllerKind::kFtsmc: return std::make_unique<FtsmcController>(model, gains.ftsmc);
     case ControllerKind::kPd: return std::make_unique<PdController>(model, gains.pd);
+    case ControllerKind::kFeedForward: return std::make_unique<FeedForwardController>(model);
   }
   return nullptr;
 }

@@ -8,6 +8,8 @@
 // there and at its struct below.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <memory>
 #include <string_view>
 
@@ -18,11 +20,28 @@
 
 namespace cdpr {
 
-enum class ControllerKind : std::uint8_t { kDoNftsmc = 0, kPaper = 1, kFtsmc = 2, kNftsmc = 3, kPd = 4 };
+enum class ControllerKind : std::uint8_t {
+  kDoNftsmc = 0,
+  kPaper = 1,
+  kFtsmc = 2,
+  kNftsmc = 3,
+  kPd = 4,
+  kFeedForward = 5,  // "ff": the drive-loop baseline, no feedback of its own
+};
 
 [[nodiscard]] std::string_view controller_name(ControllerKind k) noexcept;
 // Returns false for an unknown name.
 [[nodiscard]] bool parse_controller_name(std::string_view name, ControllerKind& out) noexcept;
+// Every law, in enum order (the command lines' choices).
+inline constexpr std::array<ControllerKind, 6> kAllControllers{ControllerKind::kDoNftsmc, ControllerKind::kPaper,
+                                                               ControllerKind::kFtsmc,    ControllerKind::kNftsmc,
+                                                               ControllerKind::kPd,       ControllerKind::kFeedForward};
+// False for ff: the law closes no loop on the position, so it runs only
+// where the drives' own loops follow the setpoints (a drive-loop command
+// mode), never with torque commands alone.
+[[nodiscard]] constexpr bool law_has_position_feedback(ControllerKind k) noexcept {
+  return k != ControllerKind::kFeedForward;
+}
 
 // do-nftsmc / nftsmc:  s = e + (1/alpha) sig^(1+gamma)(e) + (1/beta) sig^(p/q)(e')
 // tau = G0 - d_hat + M0 [ a_d - (beta q / p) sig_v^(2-p/q)(e') (1 + ((1+gamma)/alpha)|e|^gamma)
@@ -79,6 +98,11 @@ struct PdGains {
   double kp_per_s2 = 400.0;
   double kd_per_s = 40.0;
 };
+
+// ff (issue 11's baseline): tau = G0 + M0 a_d, the reference's m (a + g)
+// and nothing else; with a drive-loop command mode the drives follow the
+// inverse-kinematics setpoints on their own loops. It shows what a law's
+// feedback adds on top of the drives'. No gains.
 
 struct ControllerGains {
   NftsmcGains do_nftsmc{};

@@ -148,6 +148,7 @@ Fault ControlCycle::update(const TrajectorySample& reference, double dt_s) noexc
   const Mat34 W = structure_matrix(J_);
   ControlInput in;
   in.p_WG_m = tm.p_WG_est_m + (settings_.latency_compensation_s + encoders_.age_s) * tm.v_WG_est_mps;
+  tm.p_WG_law_m = in.p_WG_m;
   in.v_WG_mps = tm.v_WG_est_mps;
   in.reference = reference;
   in.dt_s = dt_s;

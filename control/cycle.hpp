@@ -45,6 +45,9 @@ struct CycleTelemetry {
   Vec4 length_rate_mps = Vec4::Zero();
   Vec3 p_WG_est_m = Vec3::Zero();  // forward kinematics
   Vec3 v_WG_est_mps = Vec3::Zero();
+  // The position the law was given: the estimate carried over the encoder
+  // sample's age and the latency compensation (update() only).
+  Vec3 p_WG_law_m = Vec3::Zero();
   double fk_residual_m = 0.0;
   std::uint8_t fk_flags = 0;
   TrajectorySample reference{};

@@ -84,13 +84,6 @@ void read_winches(Reader& r, const YAML::Node& n, const std::string& path, std::
   r.map(n, path, keys);
 }
 
-void read_pulleys(const Reader& r, const YAML::Node& n, const std::string& path, std::array<Vec3, kNumCables>& p_WA) {
-  if (!n.IsSequence() || n.size() != kNumCables) {
-    r.fail(path, "expected a sequence of 4 pulleys [x, y, z] (A1..A4)", describe(n));
-  }
-  for (std::size_t i = 0; i < kNumCables; ++i) p_WA[i] = r.vec3(n[i], index(path, i));
-}
-
 double cross2(double ax, double ay, double bx, double by) { return ax * by - ay * bx; }
 
 std::string xy_list(const std::array<Vec3, kNumCables>& p) {
@@ -218,6 +211,13 @@ void check_rig(const Reader& r, const RigModel& m) {
 }
 
 }  // namespace
+
+void read_pulleys(const Reader& r, const YAML::Node& n, const std::string& path, std::array<Vec3, kNumCables>& p_WA) {
+  if (!n.IsSequence() || n.size() != kNumCables) {
+    r.fail(path, "expected a sequence of 4 pulleys [x, y, z] (A1..A4)", describe(n));
+  }
+  for (std::size_t i = 0; i < kNumCables; ++i) p_WA[i] = r.vec3(n[i], index(path, i));
+}
 
 void read_rig(Reader& r, const YAML::Node& n, const std::string& path, RigModel& m) {
   r.map(n, path,

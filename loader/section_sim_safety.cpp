@@ -21,7 +21,10 @@ void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams
             r.map(v, p,
                   {{"mass_fraction", r.num(s.model_error.mass_fraction, gt(-1))},
                    {"drum_radius_fraction", r.num(s.model_error.drum_radius_fraction, gt(-1))},
-                   {"cable_stiffness_fraction", r.num(s.model_error.cable_stiffness_fraction, gt(-1))}});
+                   {"cable_stiffness_fraction", r.num(s.model_error.cable_stiffness_fraction, gt(-1))},
+                   {"pulley_offset_m", [&](const YAML::Node& o, const std::string& op) {
+                      read_pulleys(r, o, op, s.model_error.pulley_offset_m);
+                    }}});
           }},
          {"sensors", [&](const YAML::Node& v, const std::string& p) {
             SensorParams& q = s.sensors;

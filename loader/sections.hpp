@@ -5,6 +5,7 @@
 // is read, so they see the final values (file or default).
 #pragma once
 
+#include <array>
 #include <string>
 
 #include "loader/config.hpp"
@@ -12,6 +13,9 @@
 
 namespace cdpr::yaml {
 
+// A sequence of four [x, y, z], one per pulley A1..A4 (rig.pulleys_m,
+// sim.model_error.pulley_offset_m).
+void read_pulleys(const Reader& r, const YAML::Node& n, const std::string& path, std::array<Vec3, kNumCables>& p_WA);
 void read_rig(Reader& r, const YAML::Node& n, const std::string& path, RigModel& m);
 void read_controllers(Reader& r, const YAML::Node& n, const std::string& path, ControllerGains& g);
 void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams& s);

@@ -35,10 +35,26 @@ std::size_t tension_store_capacity(double steady_s, double dt_s, int samples_per
   return static_cast<std::size_t>(std::ceil(periods)) * static_cast<std::size_t>(samples_per_period);
 }
 
-void MetricsAccumulator::add_tension_samples(double t_s, const Vec4& commanded_N,
-                                             std::span<const Vec4> true_N) noexcept {
+void MetricsAccumulator::add_tension_samples(double t_s, const Vec4& commanded_N, std::span<const Vec4> true_N,
+                                             const Vec4& null_direction) noexcept {
   if (!(t_s >= settle_s_)) return;
-  for (const Vec4& tt : true_N) tensions_.add(commanded_N, tt);
+  const double cmd_N = null_direction.dot(commanded_N);
+  for (const Vec4& tt : true_N) {
+    tensions_.add(commanded_N, tt);
+    const double true_N_n = null_direction.dot(tt);
+    const double fight_N = true_N_n - cmd_N;
+    null_cmd_sum_ += cmd_N;
+    null_true_sum_ += true_N_n;
+    null_fight_sq_ += fight_N * fight_N;
+    null_fight_max_ = std::max(null_fight_max_, std::abs(fight_N));
+    ++n_null_;
+  }
+}
+
+void MetricsAccumulator::add_estimated_error(double t_s, const Vec3& estimated_error_m) noexcept {
+  if (!(t_s >= settle_s_)) return;
+  est_sum_sq_ += estimated_error_m.cwiseAbs2();
+  ++n_est_;
 }
 
 void MetricsAccumulator::add(double t, const Vec3& e, const Vec3& ve, const Vec3& vd, const Vec4& T, bool feasible,
@@ -103,6 +119,13 @@ void MetricsAccumulator::finish(Metrics& m) const {
   m.tension_sample_rate_hz = tensions_.capacity() > 0 ? tensions_.sample_rate_hz() : kNotMeasured;
   m.tension_cmd_smoothness = tensions_.commanded();
   m.tension_true_smoothness = tensions_.true_tensions();
+  const double nn = static_cast<double>(n_null_);
+  m.null_space_cmd_mean_N = n_null_ > 0 ? null_cmd_sum_ / nn : kNotMeasured;
+  m.null_space_true_mean_N = n_null_ > 0 ? null_true_sum_ / nn : kNotMeasured;
+  m.null_space_fight_rms_N = n_null_ > 0 ? std::sqrt(null_fight_sq_ / nn) : kNotMeasured;
+  m.null_space_fight_max_N = n_null_ > 0 ? null_fight_max_ : kNotMeasured;
+  m.rms_estimated_position_error_m =
+      n_est_ > 0 ? Vec3((est_sum_sq_ / static_cast<double>(n_est_)).cwiseSqrt()) : Vec3::Constant(kNotMeasured);
   m.control_step_ns_median.reset();
   m.control_step_ns_p99.reset();
   if (step_ns_.count() > 0) {
@@ -188,6 +211,11 @@ nlohmann::json metrics_to_json(const Metrics& m) {
                              {"samples_over_capacity", m.tension_samples_over_capacity},
                              {"commanded", smooth(m.tension_cmd_smoothness)},
                              {"true", smooth(m.tension_true_smoothness)}};
+  j["null_space_tension"] = {{"commanded_mean_N", num(m.null_space_cmd_mean_N)},
+                             {"true_mean_N", num(m.null_space_true_mean_N)},
+                             {"fight_rms_N", num(m.null_space_fight_rms_N)},
+                             {"fight_max_N", num(m.null_space_fight_max_N)}};
+  j["rms_estimated_position_error_m"] = v3(m.rms_estimated_position_error_m);
   j["control_step_ns_median"] = opt(m.control_step_ns_median);
   j["control_step_ns_p99"] = opt(m.control_step_ns_p99);
   j["realtime_factor"] = opt(m.realtime_factor);

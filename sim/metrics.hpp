@@ -62,6 +62,22 @@ struct Metrics {
   long tension_samples = 0;                // stored and measured (at most kSmoothnessMaxWindow_s of them)
   long tension_samples_over_capacity = 0;  // of the steady state, past that: not in the figures
   TensionSmoothness tension_cmd_smoothness, tension_true_smoothness;
+  // The tensions' component along the null space of the structure matrix
+  // (n, unit, W n = 0, n(0) >= 0: all four cables pulling against each
+  // other, no force on the grab) over every steady-state sample instant
+  // (not capped like the store): n . T of the
+  // distribution's command and of the plant's true tensions, their means,
+  // and the RMS and largest |n . (T_true - T_cmd)|: the force fight the
+  // drives add on their own (issue 11). NaN: not measured.
+  double null_space_cmd_mean_N = kNotMeasured, null_space_true_mean_N = kNotMeasured;
+  double null_space_fight_rms_N = kNotMeasured, null_space_fight_max_N = kNotMeasured;
+  // Over the steady state: RMS per axis of the position error as the law
+  // saw it, e = (the estimate it was given) - reference. Beside the true
+  // error: with the plant's geometry off the model's (pulleys, drum radii)
+  // the law drives this one to its nominal size while the true error keeps
+  // the geometry's, which no encoder-fed law can see (calibration's, issue
+  // 13). NaN: not measured.
+  Vec3 rms_estimated_position_error_m = Vec3::Constant(kNotMeasured);
   // Measured by winchsim run only (the law's step on the host's clock, and
   // simulated per wall seconds); winchctl --sim does not time them.
   std::optional<double> control_step_ns_median, control_step_ns_p99;
@@ -97,7 +113,12 @@ class MetricsAccumulator {
   // instants: the command (held over the period) and the plant's true
   // tension at each instant (true_N.size() samples, normally
   // tension_samples_per_period). Stored when t_s >= settle_s.
-  void add_tension_samples(double t_s, const Vec4& commanded_N, std::span<const Vec4> true_N) noexcept;
+  // null_direction: n at the period's true position (null_space_direction
+  // of the model's structure matrix there), for the null-space figures.
+  void add_tension_samples(double t_s, const Vec4& commanded_N, std::span<const Vec4> true_N,
+                           const Vec4& null_direction) noexcept;
+  // The period's position error as the law saw it (its input minus the reference).
+  void add_estimated_error(double t_s, const Vec3& estimated_error_m) noexcept;
   // Fills every field computed from the periods (not the names, limits,
   // rate or realtime factor).
   void finish(Metrics& m) const;
@@ -114,6 +135,10 @@ class MetricsAccumulator {
   double fk_residual_max_ = 0.0;
   LogHistogram step_ns_{1.0};  // fixed memory: runs of any length
   TensionSampleStore tensions_;
+  long n_null_ = 0;
+  double null_cmd_sum_ = 0.0, null_true_sum_ = 0.0, null_fight_sq_ = 0.0, null_fight_max_ = 0.0;
+  long n_est_ = 0;
+  Vec3 est_sum_sq_ = Vec3::Zero();
 };
 
 // The sample instants to reserve for a steady state of steady_s at

@@ -45,6 +45,8 @@ void validate_common(const RigModel& model, const ModelError& err, const char* w
     const auto& wp = model.winch[static_cast<std::size_t>(i)];
     const std::string wi = w + ": winch[" + std::to_string(i) + "].";
     require(model.p_WA[static_cast<std::size_t>(i)].allFinite(), w + ": p_WA must be finite");
+    require(err.pulley_offset_m[static_cast<std::size_t>(i)].allFinite(),
+            w + ": model_error.pulley_offset_m must be finite");
     require(std::isfinite(wp.drum_radius_m) && wp.drum_radius_m > 0.0, wi + "drum_radius_m must be > 0");
     require(std::isfinite(wp.gear_ratio) && wp.gear_ratio > 0.0, wi + "gear_ratio must be > 0");
     require(wp.direction == 1 || wp.direction == -1, wi + "direction must be +1 or -1");
@@ -125,9 +127,10 @@ IdealPlant::IdealPlant(const RigModel& model, const ModelError& err, double max_
   require(std::isfinite(max_substep_s) && max_substep_s > 0.0, "IdealPlant: max_substep_s must be > 0");
   for (int i = 0; i < kNumCables; ++i) {
     const auto s = static_cast<std::size_t>(i);
-    ax_(i) = model.p_WA[s].x();
-    ay_(i) = model.p_WA[s].y();
-    az_(i) = model.p_WA[s].z();
+    const Vec3 p_WA = model.p_WA[s] + err.pulley_offset_m[s];
+    ax_(i) = p_WA.x();
+    ay_(i) = p_WA.y();
+    az_(i) = p_WA.z();
     winch_[s] = model.winch[s];
     metres_per_turn_(i) = metres_per_motor_turn(model.winch[s]);
   }
@@ -279,9 +282,10 @@ WinchPlant::WinchPlant(const RigModel& model, const ModelError& err, double subs
             wi + "viscous_friction_Nms must be >= 0");
     require(!std::isnan(w.motor_torque_limit_Nm) && w.motor_torque_limit_Nm >= 0.0,
             wi + "motor_torque_limit_Nm must be >= 0");
-    ax_(i) = model.p_WA[s].x();
-    ay_(i) = model.p_WA[s].y();
-    az_(i) = model.p_WA[s].z();
+    const Vec3 p_WA = model.p_WA[s] + err.pulley_offset_m[s];
+    ax_(i) = p_WA.x();
+    ay_(i) = p_WA.y();
+    az_(i) = p_WA.z();
     radius_m_(i) = w.drum_radius_m * (1.0 + err.drum_radius_fraction);
     drive_per_Nm_(i) = w.direction * w.gear_ratio;
     limit_Nm_(i) = w.motor_torque_limit_Nm;

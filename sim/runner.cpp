@@ -7,7 +7,10 @@
 #include <fstream>
 #include <memory>
 #include <stdexcept>
+#include <string>
 
+#include "control/kinematics.hpp"
+#include "control/tension_distribution.hpp"
 #include "sim/drive_bank.hpp"
 #include "sim/plant.hpp"
 #include "sim/sensors.hpp"
@@ -148,7 +151,9 @@ class ClosedLoop {
     const Vec3 e = before.p_WG_m - ref.p_WD_m;
     acc.add(t_s, e, before.v_WG_mps - ref.v_WD_mps, ref.v_WD_mps, tm.tension_cmd_N, tm.tension_feasible,
             fault != Fault::kNone && fault != Fault::kTensionInfeasible, tm.fk_residual_m, step_ns);
-    acc.add_tension_samples(t_s, tm.tension_cmd_N, tension_samples_N_);
+    acc.add_tension_samples(t_s, tm.tension_cmd_N, tension_samples_N_,
+                            null_space_direction(structure_matrix(cable_jacobian(model_, before.p_WG_m))));
+    acc.add_estimated_error(t_s, tm.p_WG_law_m - ref.p_WD_m);
     if (keep_log_) {
       result.log.push_back(LogRow{t_s, before.p_WG_m, ref.p_WD_m, before.v_WG_mps, ref.v_WD_mps, tm.tension_cmd_N,
                                   before.tension_N, tm.law.d_hat_N, d_true_N, tm.length_m, tm.p_WG_est_m});
@@ -193,6 +198,9 @@ RunResult run_closed_loop(const RigModel& model, const ControllerGains& gains, c
                           const RunOptions& opt) {
   if (!(opt.rate_hz > 0.0) || !std::isfinite(opt.rate_hz)) throw std::invalid_argument("rate must be > 0 Hz");
   if (sc.trajectory == nullptr) throw std::invalid_argument("scenario has no trajectory");
+  if (!law_has_position_feedback(opt.controller) && model.drives.mode == DriveCommandMode::kTorque)
+    throw std::invalid_argument("controller " + std::string(controller_name(opt.controller)) +
+                                " closes no loop on the position: it needs a drive-loop command mode");
   const double dt_s = 1.0 / opt.rate_hz;
   const double duration_s = opt.duration_s.value_or(sc.duration_s);
   const double settle_s = opt.settle_s.value_or(sc.settle_s);

@@ -3,6 +3,10 @@
 // the plants, the sensor model, the closed-loop runner and SimulatedRig.
 #pragma once
 
+#include <array>
+
+#include "control/types.hpp"
+
 namespace cdpr {
 
 // What the simulated rig does differently from the model the controller
@@ -13,6 +17,10 @@ struct ModelError {
   // true cable EA = cable.axial_stiffness_N * (1 + fraction), the damping
   // ratio kept (the robustness cases of `winchsim tune`: +-30 %)
   double cable_stiffness_fraction = 0.0;
+  // True pulley exit point A_i = model p_WA[i] + pulley_offset_m[i], in W
+  // (both plants): the frame as built, not as drawn (the robustness cases of
+  // issue 11: pulleys +-1 cm).
+  std::array<Vec3, kNumCables> pulley_offset_m{Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
 };
 
 // Sensor path of the simulated rig (applies to every plant).

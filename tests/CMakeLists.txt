@@ -129,20 +129,16 @@ if(CDPR_DEBIAN_PYTHON)
   set_tests_properties(layering PROPERTIES LABELS "unit;tools" TIMEOUT 60)
 endif()
 
-# tools/robustness_grid.py (standard library only) on one case each way.
+# The measuring tools (standard library only), each end to end through both
+# runners by its tests/tools/NAME.sh on a passing and a failing case:
+# tools/robustness_grid.py, tools/drive_modes.py, tools/robustness_cases.py.
 if(CDPR_DEBIAN_PYTHON AND TARGET winchctl AND TARGET winchsim)
-  add_test(NAME tools.robustness_grid
-    COMMAND ${PROJECT_SOURCE_DIR}/tests/tools/robustness_grid.sh ${CDPR_DEBIAN_PYTHON} ${PROJECT_SOURCE_DIR}
-            $<TARGET_FILE_DIR:winchsim> ${CMAKE_BINARY_DIR}/robustness_grid)
-  set_tests_properties(tools.robustness_grid PROPERTIES LABELS "tools" TIMEOUT 300)
-endif()
-
-# tools/drive_modes.py (standard library only) on a passing and a failing row.
-if(CDPR_DEBIAN_PYTHON AND TARGET winchctl AND TARGET winchsim)
-  add_test(NAME tools.drive_modes
-    COMMAND ${PROJECT_SOURCE_DIR}/tests/tools/drive_modes.sh ${CDPR_DEBIAN_PYTHON} ${PROJECT_SOURCE_DIR}
-            $<TARGET_FILE_DIR:winchsim> ${CMAKE_BINARY_DIR}/drive_modes)
-  set_tests_properties(tools.drive_modes PROPERTIES LABELS "tools" TIMEOUT 300)
+  foreach(tool robustness_grid drive_modes robustness_cases)
+    add_test(NAME tools.${tool}
+      COMMAND ${PROJECT_SOURCE_DIR}/tests/tools/${tool}.sh ${CDPR_DEBIAN_PYTHON} ${PROJECT_SOURCE_DIR}
+              $<TARGET_FILE_DIR:winchsim> ${CMAKE_BINARY_DIR}/${tool})
+    set_tests_properties(tools.${tool} PROPERTIES LABELS "tools" TIMEOUT 300)
+  endforeach()
 endif()
 
 find_program(CDPR_CLANG_FORMAT clang-format)

@@ -38,7 +38,12 @@ def floats(text):
 
 def with_plant_errors(rig_text, mass_fraction, stiffness_fraction):
     """The rig file's text with the two model_error keys set."""
-    keys = {"mass_fraction": mass_fraction, "cable_stiffness_fraction": stiffness_fraction}
+    return with_model_error(rig_text, {"mass_fraction": mass_fraction, "cable_stiffness_fraction": stiffness_fraction})
+
+
+def with_model_error(rig_text, keys):
+    """The rig file's text with the sim.model_error keys given (name -> value; a
+    list is written in flow style) set, the others as the file has them."""
     lines = rig_text.splitlines()
     try:
         sim = next(i for i, l in enumerate(lines) if re.match(r"^sim:\s*(#.*)?$", l))

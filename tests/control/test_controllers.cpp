@@ -184,9 +184,25 @@ TEST(Pd, HoldsGravityAtZeroError) {
   EXPECT_NEAR(f.head<2>().norm(), 0.0, 1e-12);
 }
 
+TEST(FeedForward, IsTheReferencesMassTimesAccelerationPlusGravityWhateverTheError) {
+  ControllerGains g;
+  RigModel model = paper_rig();
+  auto c = make_controller(ControllerKind::kFeedForward, model, g);
+  EXPECT_FALSE(law_has_position_feedback(ControllerKind::kFeedForward));
+  ControlInput in;
+  in.reference.p_WD_m = Vec3(0, 0, 1);
+  in.reference.a_WD_mps2 = Vec3(0.5, -0.25, 1.0);
+  c->reset(in);
+  for (const Vec3& err : {Vec3(0, 0, 0), Vec3(0.1, -0.2, 0.05)}) {
+    in.p_WG_m = in.reference.p_WD_m + err;
+    in.v_WG_mps = 3.0 * err;
+    const Vec3 f = c->compute(in).force_N;
+    EXPECT_NEAR((f - model.mass_kg * Vec3(0.5, -0.25, 1.0 + model.gravity_mps2)).norm(), 0.0, 1e-12) << err.transpose();
+  }
+}
+
 TEST(ControllerNames, RoundTrip) {
-  for (auto k : {ControllerKind::kDoNftsmc, ControllerKind::kPaper, ControllerKind::kFtsmc, ControllerKind::kNftsmc,
-                 ControllerKind::kPd}) {
+  for (auto k : kAllControllers) {
     ControllerKind out;
     ASSERT_TRUE(parse_controller_name(controller_name(k), out));
     EXPECT_EQ(out, k);

@@ -79,6 +79,8 @@ void expect_sim_equal(const SimParams& a, const SimParams& b) {
   EXPECT_EQ(a.model_error.mass_fraction, b.model_error.mass_fraction);
   EXPECT_EQ(a.model_error.drum_radius_fraction, b.model_error.drum_radius_fraction);
   EXPECT_EQ(a.model_error.cable_stiffness_fraction, b.model_error.cable_stiffness_fraction);
+  for (std::size_t i = 0; i < kNumCables; ++i)
+    EXPECT_TRUE(CompareMatrices(a.model_error.pulley_offset_m[i], b.model_error.pulley_offset_m[i], 0.0));
   EXPECT_EQ(a.sensors.quantise_encoders, b.sensors.quantise_encoders);
   EXPECT_EQ(a.sensors.encoder_pll_bandwidth_rad_s, b.sensors.encoder_pll_bandwidth_rad_s);
   EXPECT_EQ(a.sensors.measurement_delay_periods, b.sensors.measurement_delay_periods);
@@ -264,6 +266,18 @@ TEST(RigConfig, EstimatorSectionSetsTheVelocityLowPass) {
   const RigConfig cfg = parse_rig_config(plus("estimator:\n  velocity_cutoff_hz: 42.5\n"), "est.yaml");
   EXPECT_EQ(cfg.estimator.velocity_cutoff_hz, 42.5);
   EXPECT_EQ(cfg.firmware().estimator.velocity_cutoff_hz, 42.5);
+}
+
+TEST(RigConfig, ModelErrorPulleyOffsetsAreReadPerPulley) {
+  EXPECT_TRUE(
+      CompareMatrices(parse_rig_config(kMinimal, "m.yaml").sim.model_error.pulley_offset_m[2], Vec3::Zero(), 0.0));
+  const RigConfig cfg = parse_rig_config(
+      plus("sim:\n  model_error:\n    pulley_offset_m: [[0.01, 0, 0], [0, -0.01, 0], [0, 0, 0.005], [0, 0, 0]]\n"),
+      "pulleys.yaml");
+  EXPECT_TRUE(CompareMatrices(cfg.sim.model_error.pulley_offset_m[0], Vec3(0.01, 0, 0), 0.0));
+  EXPECT_TRUE(CompareMatrices(cfg.sim.model_error.pulley_offset_m[1], Vec3(0, -0.01, 0), 0.0));
+  EXPECT_TRUE(CompareMatrices(cfg.sim.model_error.pulley_offset_m[2], Vec3(0, 0, 0.005), 0.0));
+  EXPECT_TRUE(CompareMatrices(cfg.sim.model_error.pulley_offset_m[3], Vec3::Zero(), 0.0));
 }
 
 TEST(RigConfig, CanSectionSetsBusesDrivesByBusNameAndPeriods) {
@@ -655,6 +669,11 @@ std::vector<BadCase> bad_cases() {
        "must be > -1"},
       {"StiffnessFractionMinusOne", plus("sim: {model_error: {cable_stiffness_fraction: -1}}\n"),
        "sim.model_error.cable_stiffness_fraction", "must be > -1"},
+      {"PulleyOffsetsThreeOfFour", plus("sim: {model_error: {pulley_offset_m: [[0, 0, 0], [0, 0, 0], [0, 0, 0]]}}\n"),
+       "sim.model_error.pulley_offset_m", "expected a sequence of 4 pulleys"},
+      {"PulleyOffsetNotAVector",
+       plus("sim: {model_error: {pulley_offset_m: [[0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]}}\n"),
+       "sim.model_error.pulley_offset_m[0]", "[x, y, z]"},
       // Estimator.
       {"VelocityCutoffNegative", plus("estimator: {velocity_cutoff_hz: -1}\n"), "estimator.velocity_cutoff_hz",
        "must be in [0, 500] (got -1)"},

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <stdexcept>
 
 #include "app/scenario_choice.hpp"
 #include "loader/config.hpp"
@@ -47,6 +48,11 @@ TEST(PaperScenario, DoNftsmcOnTheIdealPlantMeetsThePapersFigures) {
   EXPECT_EQ(m.tension_infeasible_cycles_after_settle, 0);
   ASSERT_TRUE(m.time_to_1mm_s.has_value());
   EXPECT_LT(*m.time_to_1mm_s, 5.0);
+}
+
+TEST(FeedForwardBaseline, IsRefusedWithTorqueCommandsItHasNoPositionLoop) {
+  const RigConfig cfg = paper_config_with_tuned_gains();  // no drives: section, torque mode
+  EXPECT_THROW((void)run(cfg, "hold", ControllerKind::kFeedForward, PlantKind::kIdeal), std::invalid_argument);
 }
 
 TEST(PaperScenario, DoNftsmcTracksBetterThanFtsmcAsInFig4) {

@@ -111,7 +111,7 @@ TEST(Metrics, TensionSmoothnessIsNullInTheJsonWithAnEmptyWindowAndMeasuredWithOn
     for (long k = 0; k < 1000; ++k) {
       const double t = static_cast<double>(k) * 2e-3;
       acc.add(t, Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec4::Constant(10.0), true, false, 0.0, std::nullopt);
-      acc.add_tension_samples(t, Vec4::Constant(10.0), tt);
+      acc.add_tension_samples(t, Vec4::Constant(10.0), tt, Vec4::Constant(0.5));
     }
     Metrics m;
     acc.finish(m);
@@ -135,6 +135,47 @@ TEST(Metrics, TensionSmoothnessIsNullInTheJsonWithAnEmptyWindowAndMeasuredWithOn
       EXPECT_EQ(j["samples_over_capacity"], 0);
     }
   }
+}
+
+TEST(Metrics, NullSpaceFiguresProjectTheTensionsOnTheNullDirectionAndTheFightIsTrueMinusCommanded) {
+  // n = (1, 1, 1, 1) / 2: n . T is the mean tension times 2. Command 10 N on
+  // every cable; the plant's true tensions alternate 12 / 10 N (n . T = 24 /
+  // 20 N against the command's 20 N: the fight is 4 / 0 N).
+  MetricsAccumulator acc(1.0, 1e-3, 1, tension_store_capacity(1.0, 1e-3, 1));
+  for (long k = 0; k < 2000; ++k) {
+    const double t = static_cast<double>(k) * 1e-3;
+    const std::array<Vec4, 1> tt{Vec4::Constant(k % 2 == 0 ? 12.0 : 10.0)};
+    acc.add(t, Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec4::Constant(10.0), true, false, 0.0, std::nullopt);
+    acc.add_tension_samples(t, Vec4::Constant(10.0), tt, Vec4::Constant(0.5));
+    acc.add_estimated_error(t, Vec3(1e-3, -2e-3, t >= 1.0 ? 0.0 : 5.0));
+  }
+  Metrics m;
+  acc.finish(m);
+  EXPECT_NEAR(m.null_space_cmd_mean_N, 20.0, 1e-12);
+  EXPECT_NEAR(m.null_space_true_mean_N, 22.0, 1e-12);
+  EXPECT_NEAR(m.null_space_fight_rms_N, std::sqrt(8.0), 1e-12);  // sqrt((16 + 0) / 2)
+  EXPECT_NEAR(m.null_space_fight_max_N, 4.0, 1e-12);
+  // Only the steady state (t >= 1 s) counts: the 5 m before it is not in it.
+  EXPECT_NEAR(m.rms_estimated_position_error_m.x(), 1e-3, 1e-15);
+  EXPECT_NEAR(m.rms_estimated_position_error_m.y(), 2e-3, 1e-15);
+  EXPECT_EQ(m.rms_estimated_position_error_m.z(), 0.0);
+  const nlohmann::json j = metrics_to_json(m);
+  EXPECT_NEAR(j["null_space_tension"]["fight_max_N"].get<double>(), 4.0, 1e-12);
+  EXPECT_NEAR(j["rms_estimated_position_error_m"][1].get<double>(), 2e-3, 1e-15);
+}
+
+TEST(Metrics, NullSpaceFiguresAreNullWithAnEmptyWindow) {
+  MetricsAccumulator acc(5.0, 1e-3, 1, 0);
+  const std::array<Vec4, 1> tt{Vec4::Constant(10.0)};
+  acc.add(0.0, Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec4::Constant(10.0), true, false, 0.0, std::nullopt);
+  acc.add_tension_samples(0.0, Vec4::Constant(10.0), tt, Vec4::Constant(0.5));
+  acc.add_estimated_error(0.0, Vec3::Zero());
+  Metrics m;
+  acc.finish(m);
+  const nlohmann::json j = metrics_to_json(m);
+  for (const char* k : {"commanded_mean_N", "true_mean_N", "fight_rms_N", "fight_max_N"})
+    EXPECT_TRUE(j["null_space_tension"][k].is_null()) << k;
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(j["rms_estimated_position_error_m"][i].is_null());
 }
 
 }  // namespace

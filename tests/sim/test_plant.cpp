@@ -460,6 +460,29 @@ TEST(WinchPlant, MotorTurnsMapToPayOutWithTheNominalRadiusUnderADrumRadiusError)
   }
 }
 
+TEST(Plants, PulleyOffsetsMoveTheTrueExitPointsTheCablesRunFrom) {
+  const RigModel m = mixed_winch_rig();
+  ModelError err;
+  err.pulley_offset_m = {Vec3(0.01, 0, 0), Vec3(0, -0.01, 0), Vec3(0, 0, 0.01), Vec3(-0.01, 0.01, 0)};
+  WinchPlant p(m, err, 2e-4);
+  p.reset(kCentre_m, Vec4::Zero());  // slack-free at zero tension: unstretched = geometric length
+  const Vec4 l = p.unstretched_length_m();
+  for (std::size_t i = 0; i < kNumCables; ++i)
+    EXPECT_NEAR(l(static_cast<int>(i)), (kCentre_m - (m.p_WA[i] + err.pulley_offset_m[i])).norm(), 1e-12) << i;
+  // The ideal plant's cables pull along the moved directions: held by the
+  // tensions that balance gravity from the moved pulleys, the grab stays.
+  RigModel moved = m;
+  for (std::size_t i = 0; i < kNumCables; ++i) moved.p_WA[i] += err.pulley_offset_m[i];
+  const Vec4 t0 = gravity_holding_tension_N(moved, kCentre_m, m.mass_kg);
+  IdealPlant ideal(m, err, 1e-3);
+  ideal.reset(kCentre_m, t0);
+  run(ideal, 0.0, 200, holding_torque_Nm(m, t0), Disturbance{});
+  EXPECT_LT((ideal.truth().p_WG_m - kCentre_m).norm(), 1e-6);
+  ModelError bad;
+  bad.pulley_offset_m[1] = Vec3(std::nan(""), 0, 0);
+  EXPECT_THROW(WinchPlant(m, bad, 2e-4), std::invalid_argument);
+}
+
 TEST(WinchPlant, CableStiffnessErrorChangesTheStretchAtTheSameTension) {
   // T = EA_true (L - l0) / l0: with EA 30 % lower the cables start 1/0.7
   // times as stretched for the same holding tensions, and carry them.
