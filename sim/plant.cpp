@@ -356,8 +356,11 @@ WinchPlant::State WinchPlant::derivative(const State& x, const Eigen::Array4d& d
   const Eigen::Array4d tension = raw.min(kSlackGate * stretch).max(0.0);
   const Eigen::Array4d w = tension * inv_len;  // force on the grab: -T_i e_i / L_i
   const double inv_m = 1.0 / mass_kg;
-  const Vec3 contact = floor_force_N(floor_, mass_kg, x.head<3>(), x.segment<3>(3)) +
-                       floor_force_N(obstacle_, mass_kg, x.head<3>(), x.segment<3>(3));
+  // (Tested here: most runs have neither, and this runs four times a tick.)
+  const Vec3 contact = floor_.enabled || obstacle_.enabled
+                           ? Vec3(floor_force_N(floor_, mass_kg, x.head<3>(), x.segment<3>(3)) +
+                                  floor_force_N(obstacle_, mass_kg, x.head<3>(), x.segment<3>(3)))
+                           : Vec3::Zero();
   State xd;
   xd(0) = vx;
   xd(1) = vy;

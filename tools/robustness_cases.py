@@ -112,10 +112,13 @@ def run(args, rig_text, runner, rate, trajectory, keys, tag):
             "--rate", str(rate), "--settle", str(args.settle), "--metrics", metrics]
     try:
         p = subprocess.run(cmd, capture_output=True, text=True)
-        if p.returncode != 0 or not os.path.exists(metrics):
+        if not os.path.exists(metrics):
             return None, (p.stderr.strip().splitlines() or ["exit %d" % p.returncode])[-1]
         with open(metrics) as f:
-            return json.load(f), ""
+            m = json.load(f)
+        # A run that ended in a fault still writes its figures: kept, and failed.
+        fault = [l.strip() for l in p.stdout.splitlines() if "final state FAULT" in l]
+        return m, ("exit %d%s" % (p.returncode, ": " + fault[0] if fault else "")) if p.returncode else ""
     finally:
         for path in (rig, metrics):
             if os.path.exists(path):
@@ -180,7 +183,7 @@ def main():
     for (runner, rate, traj, name, _), (m, why) in zip(jobs, results):
         label = "| %s | %d | %s | %s |" % (runner, rate, os.path.basename(traj), name)
         nom = nominal.get((runner, rate, traj))
-        if m is None or nom is None:
+        if m is None or nom is None or m.get("rms_estimated_position_error_m", [None])[0] is None:
             failed += 1
             print("%s refused: %s | | | | | | | | | FAIL |" % (label, why or "no nominal run"))
             continue
@@ -196,12 +199,13 @@ def main():
               and max(hf) <= bound[2])
         if name not in GEOMETRY:
             ok = ok and true_ratio <= args.ratio
+        ok = ok and not why
         failed += not ok
         print("%s %s | %.1f | %s | %.1f | %.3g / %.3g | %.3g / %.3g | %d | %.2f / %.2f | %.3f / %.3f | %s |" % (
             label, " / ".join("%.3f" % v for v in true_mm), true_ratio, " / ".join("%.3f" % v for v in law_mm),
             law_ratio, ripple[0], ripple[1], 100 * hf[0], 100 * hf[1], infeasible, ns["commanded_mean_N"],
             ns["true_mean_N"], ns["fight_rms_N"], ns["fight_max_N"],
-            ("ok" if ok else "FAIL") + (" (geometry)" if name in GEOMETRY else "")))
+            ("ok" if ok else "FAIL") + (" (geometry)" if name in GEOMETRY else "") + (" (%s)" % why if why else "")))
     print("%d of %d rows meet the bounds" % (len(jobs) - failed, len(jobs)))
     return 1 if failed else 0
 
