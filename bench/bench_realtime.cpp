@@ -40,8 +40,7 @@ constexpr std::array<Case, 4> kCases{{{"no_drives", false, DriveCommandMode::kTo
 
 void BM_RealtimeFactor_RealisticLoop(benchmark::State& state) {
   const RigConfig base = load_rig_config(kSource / "config/realistic.yaml");
-  const Scenario sc =
-      choose_scenario("", base.model, kSource / "config/trajectories/realistic_loop.csv");
+  const Scenario sc = choose_scenario("", base.model, kSource / "config/trajectories/realistic_loop.csv");
   std::array<RigConfig, kCases.size()> cfgs;
   for (std::size_t i = 0; i < kCases.size(); ++i) {
     cfgs[i] = base;

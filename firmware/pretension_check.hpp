@@ -1,5 +1,12 @@
 // PRETENSION (docs/firmware.md): the tensions ramp from zero to the
-// gravity-holding tensions at home over pretension_s; then the home lengths
+// gravity-holding tensions at home over pretension_s (a grab lighter than
+// the rig file says lifts off its support before the end: when the
+// estimate rises (lift_off_mps, lift_off_m), the ramp stops and the
+// tensions go back to those of the last period it sat still on its
+// support, about its true weight's, and the checks go on from there: the
+// grab floats a few millimetres, where a full ramp flung it up; setting it
+// back on its support needs the support in the simulated rig, issue 13);
+// then the home lengths
 // must meet in one point (FK residual within home_residual_tolerance_m),
 // and a direction_step_N step on each cable in turn, for direction_step_s,
 // must shorten that cable by direction_min_shortening_m. A small state
@@ -22,6 +29,14 @@ struct PretensionSettings {
   double direction_step_N = 1.0;
   double direction_step_s = 0.04;
   double direction_min_shortening_m = 2e-5;
+  // Off the support: the estimate rising faster than lift_off_mps or
+  // lift_off_m above its start; on it while within on_support_mps and
+  // on_support_m (a cable stretch mis-modelled by 30 % creeps about 0.3 mm
+  // over the ramp, 0.3 mm/s).
+  double lift_off_mps = 5e-3;
+  double lift_off_m = 1e-3;
+  double on_support_mps = 2e-3;
+  double on_support_m = 5e-4;
 };
 
 struct PretensionStep {
@@ -43,6 +58,9 @@ class PretensionCheck {
   [[nodiscard]] PretensionStep step(const CycleTelemetry& est, std::int64_t now_ns) noexcept;
 
   [[nodiscard]] int cable_under_test() const noexcept { return cable_; }
+  // The grab lifted off during the ramp (the ramp then held at lifted_level()).
+  [[nodiscard]] bool lifted() const noexcept { return lifted_; }
+  [[nodiscard]] double lifted_level() const noexcept { return support_level_; }
 
  private:
   [[nodiscard]] double ramp(std::int64_t now_ns) const noexcept;
@@ -54,6 +72,10 @@ class PretensionCheck {
   bool stepping_ = false;
   std::int64_t step_since_ns_ = 0;
   double length_before_m_ = 0.0;
+  bool have_start_ = false;  // start_z_m_ taken (the first step's estimate)
+  double start_z_m_ = 0.0;
+  double support_level_ = 0.0;  // the ramp's level in the last period on the support
+  bool lifted_ = false;
 };
 
 }  // namespace cdpr

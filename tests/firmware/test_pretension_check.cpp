@@ -135,5 +135,50 @@ TEST(PretensionCheck, StartingAgainBeginsWithTheRampAndTheFirstCable) {
   EXPECT_EQ(rig.period().tension_N, Vec4::Zero());
 }
 
+TEST(PretensionCheck, AGrabLighterThanTheRigFileStopsTheRampWhereItSatStillOnItsSupport) {
+  // The toy grab lifts off at 80 % of the ramp (its true weight): from then
+  // on its estimate rises at 3 cm/s. The ramp stops; the tensions go back
+  // to the level of the last period it sat still (within 2 mm/s and 0.5 mm
+  // of where it started), and the checks follow at once.
+  ToyRig rig;
+  rig.est.p_WG_est_m = Vec3(0, 0, 1);
+  int lifted_at = -1;
+  for (int i = 0; i < 1200 && !rig.check.lifted(); ++i) {
+    const PretensionStep s = rig.period();
+    EXPECT_FALSE(s.verdict);
+    if (s.tension_N(0) >= 0.8 * rig.holding_N(0) && lifted_at < 0) lifted_at = i;
+    if (lifted_at >= 0) {
+      rig.est.v_WG_est_mps.z() = 0.03;
+      rig.est.p_WG_est_m.z() += 0.03e-3;
+    }
+  }
+  ASSERT_TRUE(rig.check.lifted());
+  EXPECT_NEAR(rig.check.lifted_level(), 0.8, 2e-3);
+  const Vec4 held_N = rig.check.ramp_tension_N(rig.now_ns + 10 * 1'000'000'000LL);
+  EXPECT_TRUE(held_N.isApprox(rig.check.lifted_level() * rig.holding_N, 1e-12));
+  // The direction steps start from the held level (the toy's lengths
+  // shorten above the full holding tensions only: make them follow the step).
+  rig.holding_N = held_N;
+  int periods = 0;
+  const auto end = rig.run(1000, &periods);
+  ASSERT_TRUE(end.has_value());
+  EXPECT_TRUE(end->passed);
+  EXPECT_LT(periods, 4 * 41 + 5);  // four steps of 40 ms, no ramp left to wait for
+}
+
+TEST(PretensionCheck, AStretchCreepOfTheEstimateBelowTheThresholdsIsNoLiftOff) {
+  // A cable stretch mis-modelled by 30 % makes the resting estimate creep
+  // up about 0.3 mm at 0.3 mm/s over the ramp: the ramp runs to the end.
+  ToyRig rig;
+  rig.est.p_WG_est_m = Vec3(0, 0, 1);
+  rig.est.v_WG_est_mps.z() = 0.3e-3;
+  for (int i = 0; i < 1000; ++i) {
+    (void)rig.period();
+    rig.est.p_WG_est_m.z() += 0.3e-6;
+  }
+  EXPECT_FALSE(rig.check.lifted());
+  EXPECT_TRUE(rig.check.ramp_tension_N(rig.now_ns).isApprox(rig.holding_N, 1e-12));
+}
+
 }  // namespace
 }  // namespace cdpr
