@@ -51,6 +51,14 @@ ServeResult serve_rig(const RigConfig& cfg, const std::vector<std::string>& ifac
   if (log != nullptr) std::fclose(log);
   res.counters = rig.counters();
   res.plant_steps = rig.counters().plant_steps;
+  for (std::size_t i = 0; i < kNumCables; ++i) {
+    const AxisCounters& a = rig.axis(i).counters;
+    res.axes.frames_accepted += a.frames_accepted;
+    res.axes.set_input_torque += a.set_input_torque;
+    res.axes.set_input_vel += a.set_input_vel;
+    res.axes.set_input_pos += a.set_input_pos;
+    res.axes.set_controller_mode += a.set_controller_mode;
+  }
   return res;
 }
 

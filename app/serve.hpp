@@ -27,6 +27,7 @@ struct ServeResult {
   long steps = 0;
   RigCounters counters{};
   std::uint64_t plant_steps = 0;
+  AxisCounters axes{};  // the four axes' counters, summed
 };
 
 // ifaces: one per config bus (in order; the last is repeated if fewer).

@@ -276,6 +276,11 @@ int ServeArgs::exec() const {
   const ServeResult r = serve_rig(cfg, ifaces, so);
   std::printf("winchsim serve: %ld steps, plant advanced in %llu, %llu frames received\n", r.steps,
               static_cast<unsigned long long>(r.plant_steps), static_cast<unsigned long long>(r.counters.rx_frames));
+  auto u = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
+  std::printf(
+      "winchsim serve: commands accepted: %llu Set_Input_Torque, %llu Set_Input_Vel, %llu Set_Input_Pos, "
+      "%llu Set_Controller_Mode\n",
+      u(r.axes.set_input_torque), u(r.axes.set_input_vel), u(r.axes.set_input_pos), u(r.axes.set_controller_mode));
   return 0;
 }
 

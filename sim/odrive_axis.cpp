@@ -139,21 +139,26 @@ void OdriveAxis::setpoint_received(std::int64_t now_ns) noexcept {
 }
 
 bool OdriveAxis::apply(const odrive::Decoded& d, std::int64_t now_ns) noexcept {
+  AxisCounters& c = st_.counters;
   if (const auto* m = std::get_if<odrive::SetInputTorque>(&d.msg)) {
     input_.torque_Nm = m->torque_Nm;
     setpoint_received(now_ns);
+    ++c.set_input_torque;
   } else if (const auto* m = std::get_if<odrive::SetInputVel>(&d.msg)) {
     input_.vel_rev_per_s = m->vel_rev_per_s;
     input_.torque_Nm = m->torque_ff_Nm;
     setpoint_received(now_ns);
+    ++c.set_input_vel;
   } else if (const auto* m = std::get_if<odrive::SetInputPos>(&d.msg)) {
     input_.pos_rev = m->pos_rev;
     input_.vel_rev_per_s = scale_.vel_rev_per_s(*m);
     input_.torque_Nm = scale_.torque_Nm(*m);
     setpoint_received(now_ns);
+    ++c.set_input_pos;
   } else if (const auto* m = std::get_if<odrive::SetAxisState>(&d.msg)) {
     request_state(m->requested_state, now_ns);
   } else if (const auto* m = std::get_if<odrive::SetControllerMode>(&d.msg)) {
+    ++c.set_controller_mode;
     st_.input_mode = m->input_mode;
     set_control_mode(m->control_mode);
     if (!mode_runs() && closed_loop()) disarm(bits(ODriveError::kBadConfig));

@@ -85,6 +85,8 @@ struct AxisCounters {
   std::uint64_t tx_failed = 0;            // refused by the bus (queue full, bus-off, error)
   std::uint64_t tx_lost_fault = 0;        // lost to frame_drop_rate or a full delay line
   std::uint64_t tx_suppressed = 0;        // not sent: silent node or bus-off fault
+  // Of frames_accepted, the commands by kind (which drive mode the host ran).
+  std::uint64_t set_input_torque = 0, set_input_vel = 0, set_input_pos = 0, set_controller_mode = 0;
 };
 
 struct AxisStatus {

@@ -1190,6 +1190,9 @@ TEST(SimulatedRig, SetInputPosIsReadInTheDrivesFeedForwardScalesAndFeedsTheWatch
   EXPECT_DOUBLE_EQ(in.vel_rev_per_s, 0.5);  // 250 x 0.002
   EXPECT_DOUBLE_EQ(in.torque_Nm, -0.1);     // -100 x 0.001
   EXPECT_TRUE(bench.rig().axis(0).torque_received);
+  const AxisCounters& c = bench.rig().axis(0).counters;
+  EXPECT_EQ(c.set_input_pos, 1u);  // counted by kind (winchsim serve prints the sums)
+  EXPECT_EQ(c.set_input_vel + c.set_input_torque + c.set_controller_mode, 0u);
 }
 
 TEST(SimulatedRig, EnteringPositionModeTheDriveHoldsWhereItIs) {
