@@ -17,6 +17,8 @@ option(CDPR_TSAN "Build with ThreadSanitizer; tests: only the threaded ones (tes
 option(CDPR_FUZZ "Build the libFuzzer targets in fuzz/ with ASan+UBSan (clang only)" OFF)
 option(CDPR_BUILD_TESTS "Build the test suites" ON)
 option(CDPR_BUILD_BENCH "Build the Google Benchmark targets" ON)
+set(CDPR_TEST_COMPILE_OPTIONS "" CACHE STRING
+    "Compile options for the test files only, after the build type's (preset asan: -O1; tests/CMakeLists.txt)")
 
 add_compile_options(-Wall -Wextra -Wpedantic -Werror)
 set(_cdpr_sanitizer_modes 0)

@@ -44,12 +44,27 @@ function(cdpr_add_test_dir dir labels)
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main Threads::Threads)
     target_compile_definitions(${name} PRIVATE CDPR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    # The test files' own options (preset asan: -O1; the code under test,
+    # the cdpr_* libraries and winchctl, keeps the build type's -O2).
+    target_compile_options(${name} PRIVATE ${CDPR_TEST_COMPILE_OPTIONS})
+    set(_props LABELS "${labels}")
+    if(DEFINED CDPR_TEST_COST_${dir})
+      list(APPEND _props COST ${CDPR_TEST_COST_${dir}})
+    endif()
     gtest_discover_tests(${name}
       WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-      PROPERTIES LABELS "${labels}"
+      PROPERTIES ${_props}
       DISCOVERY_TIMEOUT 60)
   endforeach()
 endfunction()
+
+# Under ASan+UBSan the soak is by far the longest test; last in test order
+# it ran alone on one core for minutes at the end of the run, so it starts
+# first (ctest -j starts tests by decreasing COST; a fresh clone has no cost
+# data from an earlier run).
+if(CDPR_SANITIZE)
+  set(CDPR_TEST_COST_soak 1000)
+endif()
 
 cdpr_add_test_dir(control "unit" cdpr_control)
 cdpr_add_test_dir(loader "unit" cdpr_loader)
@@ -98,6 +113,19 @@ endif()
 if(CDPR_TSAN)
   get_property(_cdpr_test_executables GLOBAL PROPERTY CDPR_TEST_EXECUTABLES)
   add_custom_target(threaded_tests DEPENDS ${_cdpr_test_executables} $<$<TARGET_EXISTS:winchctl>:winchctl>)
+  return()
+endif()
+
+# Nor in the ASan+UBSan build: what follows runs Python or shell tools, the
+# vcan gtest binary in the HIL VM, or winchsim, none of it in the sanitized
+# tests (labels unit, sim, faults, soak; `layering`, labels unit and tools,
+# is a Python script over the sources: it runs in the release phase).
+# `asan_tests` (build preset asan) builds the gtest executables above and
+# winchctl (sim.winchctl_*), not winchsim, the vcan gtest binary or the
+# benchmarks.
+if(CDPR_SANITIZE)
+  get_property(_cdpr_test_executables GLOBAL PROPERTY CDPR_TEST_EXECUTABLES)
+  add_custom_target(asan_tests DEPENDS ${_cdpr_test_executables} $<$<TARGET_EXISTS:winchctl>:winchctl>)
   return()
 endif()
 
@@ -167,7 +195,8 @@ if(CDPR_DEBIAN_PYTHON AND TARGET winchctl AND TARGET winchsim)
       "hil.two_process_vcan=two_process"
       "hil.fault_silent_node_caught_as_encoder_stale=fault_silent_node"
       "hil.fault_frozen_encoder_caught_by_the_lengths=fault_frozen_encoder"
-      "hil.fault_axis_error_caught_with_its_bits=fault_axis_error")
+      "hil.fault_axis_error_caught_with_its_bits=fault_axis_error"
+      "hil.drive_mode_velocity_setpoints_over_vcan=drive_mode")
   foreach(_check ${_cdpr_hil_checks})
     string(REPLACE "=" ";" _pair ${_check})
     list(GET _pair 0 _name)

@@ -5,7 +5,13 @@
 #                  tests never time).
 #   2. asan+ubsan  AddressSanitizer + UndefinedBehaviorSanitizer build (gcc):
 #                  the unit, sim, faults and soak tests again (every test
-#                  that runs the simulated rig in process).
+#                  that runs the simulated rig in process). It builds only
+#                  what those run (build preset asan, target asan_tests: the
+#                  libraries, every gtest executable and winchctl; not
+#                  winchsim, the vcan gtest binary or the benchmarks), the
+#                  libraries and winchctl at -O2 -g1 (line tables: the
+#                  sanitizers' reports keep file:line), the test files at -O1;
+#                  the soak, the longest test, starts first.
 #   3. tsan        ThreadSanitizer build (gcc, natively): the tests that run
 #                  threads (tests/CMakeLists.txt: CDPR_THREADED_TESTS and
 #                  sim.winchctl_cli).
@@ -93,7 +99,7 @@ end_phase
 
 if [ "$run_asan" = 1 ]; then
   begin_phase asan+ubsan "ASan+UBSan build, unit, sim, faults and soak tests"
-  step "asan+ubsan: configure + build"
+  step "asan+ubsan: configure + build (target asan_tests)"
   cmake --preset asan >/dev/null
   cmake --build --preset asan -j "$jobs"
   step "asan+ubsan: unit, sim, faults and soak tests"

@@ -18,7 +18,15 @@ tracking error (truth log joined on CLOCK_MONOTONIC, tools/join_logs.py),
 over trajectory time >= 4 s: on the rows no late period or rig step can have
 touched, RMS at most twice that of `winchctl --sim` at the same rate, per
 axis; on the others within what the measured lateness can add
-(check_tracking).
+(check_tracking). vm_jobs.sh runs the job once more (two_process.2) when it
+ended cleanly but off time: fewer than half of those rows on time
+(tests/hil/hil_timing.py; in the guest tests/hil/on_time.awk, whose verdict
+must be the same). Then the first attempt's tracking bounds are excused and
+the retry's judged instead, but only if it failed nothing else and is off
+time here too; every attempt's functional checks (exit, state, fault, the
+log) count. The output says so ("RETRIED: ...", and why). An attempt whose
+firmware ended on a drive's watchdog expiry is repeated too (as for the
+fault jobs below).
 
 fault_*: a fault injected by `winchsim serve --fault-...` while the firmware
 TRACKS (docs/safety.md). Asserted from winchctl's --metrics and --log and
@@ -53,6 +61,7 @@ import csv
 import json
 import math
 import os
+import re
 import sys
 
 import yaml
@@ -60,8 +69,13 @@ import yaml
 SRC = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(SRC, "tools"))
 
-RATE_HZ = 100.0  # vm_jobs.sh: the firmware's rate under TCG
-SETTLE_S = 4.0  # two_process: tracking errors over trajectory time >= 4 s
+# The firmware's rate under TCG (vm_jobs.sh), two_process's settling time,
+# the rig's step and the two-process timing rule (an excursion: a period or
+# step more than ON_TIME_TOL_S late; a row on time: none in the RECOVERY_S
+# before it) live in tests/hil/hil_timing.py, which vm_jobs.sh's retry rule
+# (tests/hil/on_time.awk) follows.
+import hil_timing  # noqa: E402  (this file's directory is on sys.path)
+from hil_timing import ENCODER_PERIOD_S, ON_TIME_TOL_S, RATE_HZ, RECOVERY_S, SETTLE_S  # noqa: E402,F401
 
 DRV_FAULT = 0x20  # odrive::ODriveError::kDrvFault, what --fault-error-axis reports (RigFaults::error_code)
 # The rig's disturbance on the grab (winchsim serve's default --scenario
@@ -79,14 +93,6 @@ DISTURBANCE_MAX_N = 0.25 * math.sqrt(3.0)
 STAMP_TOL_S = 0.002  # a received frame's kernel stamp, mapped from the realtime
 # clock onto CLOCK_MONOTONIC through a bracketed reading (hal/socketcan_bus.cpp),
 # and a period's drain: the same 2 ms as hil.candump_canplayer's matching.
-ENCODER_PERIOD_S = 0.001  # config/paper.yaml can.encoder_period_s; the rig's step
-ON_TIME_TOL_S = 0.005  # two_process: a firmware period or rig step later than
-# this past its nominal spacing is a timing excursion (the guest on a quiet
-# host: wake-ups p99 1-2 ms, max 5-10 ms; the 2 x --sim bound held there)
-RECOVERY_S = 0.5  # two_process: rows this long after an excursion are judged
-# by the excursion's own bound, not by --sim's. Chosen from the runs under
-# load, not derived: after 12-25 ms stalls the error's rise over the rows
-# before them faded within 0.2-0.4 s.
 
 
 class Problems(list):
@@ -139,36 +145,65 @@ def show_job(job_dir):
 WATCHDOG_EXPIRED = 0x01000000  # odrive::ODriveError::kWatchdogTimerExpired
 
 
+def attempt_names(out, job):
+    """JOB, then the repeats vm_jobs.sh made of it (JOB.2, JOB.3)."""
+    return [job] + [f"{job}.{n}" for n in (2, 3) if os.path.isdir(os.path.join(out, f"{job}.{n}"))]
+
+
+def retry_reason(d):
+    """Why vm_jobs.sh repeated the attempt in d: (word, its sentence) from its
+    retry.txt ("watchdog ..." or "timing ..."); a session from before
+    retry.txt repeated only for the watchdog."""
+    p = os.path.join(d, "retry.txt")
+    if not os.path.exists(p):
+        return "watchdog", "a drive's watchdog expired (no retry.txt)"
+    word, _, text = read_text(p).strip().partition(" ")
+    return word, text
+
+
+def watchdog_explained(name, d, wd_s):
+    """The problems with an attempt repeated because a drive's watchdog
+    expired: a guest stall, the host's doing, must show as a gap between two
+    of its logged periods (the firmware sends every drive a torque each
+    period) longer than the drives' watchdog_timeout_s, before the fault. An
+    expiry without such a gap is the firmware's, and fails the check."""
+    try:
+        fw = json.load(open(os.path.join(d, "fw.json")))
+        rows = read_csv(os.path.join(d, "fw.csv"))
+    except (OSError, ValueError) as e:
+        return [f"{name}: repeated, but its files do not say why ({e})"]
+    mono = [float(r["mono_s"]) for r in rows]
+    i_det = next((i for i, r in enumerate(rows) if r["fault"] != "none"), len(rows))
+    g = max(((b - a, a) for a, b in zip(mono[:i_det], mono[1:i_det + 1])), default=(0.0, 0.0))
+    explained = fw["fault"] == "drive_error" and fw["fault_detail"] & WATCHDOG_EXPIRED and g[0] > wd_s
+    print(f"attempt {name}: {fw['fault']} of drive {fw['fault_drive']} (0x{fw['fault_detail']:x}) in "
+          f"{rows[i_det - 1]['state'] if 0 < i_det <= len(rows) else '?'}; longest gap between its periods "
+          f"before it {1e3 * g[0]:.1f} ms (watchdog {1e3 * wd_s:.0f} ms): "
+          + ("a guest stall, repeated" if explained else "NOT explained by a stall"))
+    if not explained:
+        return [f"{name}: the drive's watchdog expired without a logged gap over {1e3 * wd_s:.0f} ms "
+                f"(longest {1e3 * g[0]:.1f} ms)"]
+    return []
+
+
+def watchdog_timeout_s():
+    return float(yaml.safe_load(open(os.path.join(SRC, "config", "paper.yaml")))["can"]["watchdog_timeout_s"])
+
+
 def attempts(out, job):
     """The job's last attempt's directory, and the problems with the earlier
-    ones. vm_jobs.sh repeats a two-process job (as JOB.2, JOB.3) whose
-    firmware ended because a drive's watchdog expired: a guest stall, the
-    host's doing. Each repeated attempt must show why: a gap between two of
-    its logged periods (the firmware sends every drive a torque each period)
-    longer than the drives' watchdog_timeout_s, before the fault. An expiry
-    without such a gap is the firmware's, and fails the check."""
-    names = [job] + [f"{job}.{n}" for n in (2, 3) if os.path.isdir(os.path.join(out, f"{job}.{n}"))]
-    wd_s = float(yaml.safe_load(open(os.path.join(SRC, "config", "paper.yaml")))["can"]["watchdog_timeout_s"])
+    ones (the fault jobs: vm_jobs.sh repeats them only for a drive's watchdog
+    expiry, watchdog_explained)."""
+    names = attempt_names(out, job)
+    wd_s = watchdog_timeout_s()
     problems = []
     for name in names[:-1]:
         d = os.path.join(out, name)
-        try:
-            fw = json.load(open(os.path.join(d, "fw.json")))
-            rows = read_csv(os.path.join(d, "fw.csv"))
-        except (OSError, ValueError) as e:
-            problems.append(f"{name}: repeated, but its files do not say why ({e})")
-            continue
-        mono = [float(r["mono_s"]) for r in rows]
-        i_det = next((i for i, r in enumerate(rows) if r["fault"] != "none"), len(rows))
-        g = max(((b - a, a) for a, b in zip(mono[:i_det], mono[1:i_det + 1])), default=(0.0, 0.0))
-        explained = fw["fault"] == "drive_error" and fw["fault_detail"] & WATCHDOG_EXPIRED and g[0] > wd_s
-        print(f"attempt {name}: {fw['fault']} of drive {fw['fault_drive']} (0x{fw['fault_detail']:x}) in "
-              f"{rows[i_det - 1]['state'] if 0 < i_det <= len(rows) else '?'}; longest gap between its periods "
-              f"before it {1e3 * g[0]:.1f} ms (watchdog {1e3 * wd_s:.0f} ms): "
-              + ("a guest stall, repeated" if explained else "NOT explained by a stall"))
-        if not explained:
-            problems.append(f"{name}: the drive's watchdog expired without a logged gap over {1e3 * wd_s:.0f} ms "
-                            f"(longest {1e3 * g[0]:.1f} ms)")
+        why, text = retry_reason(d)
+        if why == "watchdog":
+            problems += watchdog_explained(name, d, wd_s)
+        else:
+            problems.append(f"{name}: repeated for a reason this check does not accept: {why} {text}")
     last = os.path.join(out, names[-1])
     if len(names) > 1:
         print(f"judging the last attempt, {names[-1]}")
@@ -201,10 +236,103 @@ def check_socketcan(out):
 # ---------------------------------------------------------------- two_process
 
 def check_two_process(out, bin_dir):
+    """Every attempt vm_jobs.sh made of the job (two_process, two_process.2,
+    two_process.3). One repeated because a drive's watchdog expired is judged
+    by watchdog_explained alone. One repeated for its timing (retry.txt
+    "timing": the guest found fewer than half of its judged rows on time,
+    tests/hil/on_time.awk) is judged in full, and its functional checks count
+    (winchctl's exit, state and fault, the log, TRACKING); its tracking
+    bounds are excused, and the retry's count instead, only if it failed
+    nothing else and hil_timing.py finds it off time too. The last attempt is
+    judged in full, unless an earlier timing-repeated one passed everything:
+    then the retry's tracking bounds are printed, not judged."""
     import subprocess
+
+    names = attempt_names(out, "two_process")
+    need_files(os.path.join(out, names[0]), ["fw.exit"])
+
+    # The bound: the same firmware against the same simulated rig in one
+    # process (VirtualBus, virtual clock) at the same rate, made here so that
+    # it follows the code. Deterministic: made once for every attempt.
+    d0 = os.path.join(out, names[0])
+    sim_json, sim_csv = os.path.join(d0, "sim.json"), os.path.join(d0, "sim.csv")
+    subprocess.run([os.path.join(bin_dir, "winchctl"), "--config", "config/paper.yaml", "--gains",
+                    "config/gains/tuned.yaml", "--sim", "--rate", f"{RATE_HZ:g}", "--scenario", "paper-smooth",
+                    "--duration", "8", "--metrics", sim_json, "--log", sim_csv],
+                   cwd=SRC, check=True, stdout=subprocess.DEVNULL)
+    sim_rows = read_csv(sim_csv)
+
+    wd_s = watchdog_timeout_s()
+    p = Problems()
+    accepted = None  # the attempt whose tracking bounds count, once one passed them
+    retried = []  # for the summary: why each repeat happened
+    many = len(names) > 1
+    for i, name in enumerate(names):
+        d = os.path.join(out, name)
+        last = i == len(names) - 1
+        why, text = (None, "") if last else retry_reason(d)
+        if many:
+            print(f"=== attempt {name}" + (f": repeated by vm_jobs.sh, {why}: {text}" if why else ": the last"))
+        if why == "watchdog":
+            p.extend(watchdog_explained(name, d, wd_s))
+            retried.append(f"{name} ended on a drive's watchdog expiry (a guest stall), repeated as {names[i + 1]}")
+            continue
+        if why not in (None, "timing"):
+            p.append(f"{name}: repeated for a reason this check does not accept: {why} {text}")
+            continue
+        func, bounds, timing = judge_two_process(d, sim_rows)
+        tag = (lambda x: f"{name}: {x}") if many else (lambda x: x)
+        p.extend(tag(x) for x in func)
+        p.extend(tag(x) for x in guest_agrees(d, timing))
+        if why == "timing":
+            off = hil_timing.describe(timing)
+            if not timing["disturbed"]:
+                p.append(f"{name}: repeated for its timing, yet on time here ({off}): the retry is not accepted")
+                p.extend(tag(x) for x in bounds)
+            elif func:
+                print(f"attempt {name}: off time ({off}), but its functional checks failed: not excused")
+                p.extend(tag(x) for x in bounds)
+            elif bounds:
+                print(f"attempt {name}: failed only the tracking bounds ({'; '.join(bounds)}) while off time "
+                      f"({off}): qemu's timing, not the firmware's; judging the retry's instead ({names[i + 1]} on)")
+                retried.append(f"{name} failed only its tracking bounds while off time ({off}); "
+                               f"repeated as {names[i + 1]}, the retry's bounds judged instead")
+            else:
+                accepted = name
+                print(f"attempt {name}: passed although off time ({off}); {names[i + 1]} is judged for its "
+                      f"functional checks only")
+                retried.append(f"{name} was off time ({off}) and repeated as {names[i + 1]}, but passed itself")
+        elif accepted is None:
+            p.extend(tag(x) for x in bounds)
+        elif bounds:
+            print(f"attempt {name}: tracking bounds not judged ({accepted} passed them): " + "; ".join(bounds))
+    if retried:
+        print("RETRIED: " + "; ".join(retried))
+    finish(p, "hil.two_process_vcan")
+
+
+def guest_agrees(d, timing):
+    """tests/hil/on_time.awk's verdict in the guest (on_time.txt, written by
+    vm_jobs.sh when it could still repeat the job) must be hil_timing.py's
+    on the same files: the retry rule is one rule."""
+    path = os.path.join(d, "on_time.txt")
+    if not os.path.exists(path):
+        return []
+    got = read_text(path).split()
+    want = ["disturbed" if timing["disturbed"] else "on_time", str(len(timing["exc_fw"])),
+            str(len(timing["exc_rig"])), str(timing["rows_judged"]), str(timing["rows_on_time"])]
+    print(f"guest's on_time.awk: {' '.join(got)}; hil_timing.py: {' '.join(want)}")
+    if got != want:
+        return [f"tests/hil/on_time.awk in the guest said {' '.join(got)}, hil_timing.py {' '.join(want)} "
+                f"(verdict, excursions of the firmware and the rig, judged rows, on time): the rules differ"]
+    return []
+
+
+def judge_two_process(d, sim_rows):
+    """One attempt of the two-process job, printed. Returns (functional
+    problems, tracking-bound problems, hil_timing.classify of its logs)."""
     import join_logs
 
-    d, earlier = attempts(out, "two_process")
     need_files(d, ["fw.exit", "fw.json", "fw.csv", "truth.csv", "fw.txt", "serve.txt"])
     show_job(d)
     print("--- winchctl")
@@ -213,16 +341,8 @@ def check_two_process(out, bin_dir):
     print("--- winchsim serve")
     print(read_text(os.path.join(d, "serve.txt")).rstrip())
 
-    # The bound: the same firmware against the same simulated rig in one
-    # process (VirtualBus, virtual clock) at the same rate, made here so that
-    # it follows the code.
-    sim_json, sim_csv = os.path.join(d, "sim.json"), os.path.join(d, "sim.csv")
-    subprocess.run([os.path.join(bin_dir, "winchctl"), "--config", "config/paper.yaml", "--gains",
-                    "config/gains/tuned.yaml", "--sim", "--rate", f"{RATE_HZ:g}", "--scenario", "paper-smooth",
-                    "--duration", "8", "--metrics", sim_json, "--log", sim_csv],
-                   cwd=SRC, check=True, stdout=subprocess.DEVNULL)
-
-    p = Problems(earlier)
+    p = Problems()
+    bounds = Problems()
     code = int(read_text(os.path.join(d, "fw.exit")))
     fw = json.load(open(os.path.join(d, "fw.json")))
     p.check(code == 0, f"winchctl exit {code}")
@@ -245,29 +365,26 @@ def check_two_process(out, bin_dir):
                     "--settle", str(SETTLE_S), "--json", hil_json])
     hil = json.load(open(hil_json)) if os.path.exists(hil_json) else None
     p.check(hil is not None, "join_logs.py failed (see above)")
-    sim_rows = read_csv(sim_csv)
     cols = {c: join_logs.np.array([float(r[c]) for r in sim_rows])
             for c in ("t_s", "x_m", "y_m", "z_m", "xd_m", "yd_m", "zd_m")}
     sim = join_logs.errors(cols, [r["state"] for r in sim_rows], SETTLE_S)
     print(f"sim (winchctl --sim, same rate): rms x {sim['rms_x_mm']:.3f} y {sim['rms_y_mm']:.3f} "
           f"z {sim['rms_z_mm']:.3f} mm")
+    truth_mono = [float(r["mono_s"]) for r in read_csv(os.path.join(d, "truth.csv"))]
+    timing = hil_timing.classify([float(r["mono_s"]) for r in rows], [float(r["t_s"]) for r in rows],
+                                 [r["state"] for r in rows], truth_mono)
     if hil:
         print(f"hil (two processes on vcan):     rms x {hil['rms_x_mm']:.3f} y {hil['rms_y_mm']:.3f} "
               f"z {hil['rms_z_mm']:.3f} mm (all rows, not judged: see below)")
-        check_tracking(p, d, rows, sim_rows)
+        check_tracking(p, bounds, d, sim_rows, timing)
     rt = fw["rx_to_tx_us"]
     print(f"receive-to-send latency (kernel vcan sockets): p50 {rt['p50']:.1f} p99 {rt['p99']:.1f} "
           f"max {rt['max']:.1f} us over {rt['samples']} periods; "
           f"wake-up latency p99 {fw['wakeup_latency_us']['p99']:.0f} us")
-    finish(p, "hil.two_process_vcan")
+    return list(p), list(bounds), timing
 
 
-def gaps(t):
-    """[t[i] - t[i-1]] with 0 for the first instant."""
-    return [0.0] + [b - a for a, b in zip(t, t[1:])]
-
-
-def check_tracking(p, d, rows, sim_rows):
+def check_tracking(p, bounds, d, sim_rows, timing):
     """The true tracking error against winchctl --sim's at the same rate
     (docs/testing.md). --sim runs on a virtual clock: every period exactly on
     time. Over vcan a late firmware period holds its torques longer and a late
@@ -286,35 +403,25 @@ def check_tracking(p, d, rows, sim_rows):
     the row, a_max the reference's peak acceleration: a command meant for
     +a_max held while -a_max is due). Both bounds and what they were derived
     from are printed; with every row on time to the microsecond this is the
-    old check."""
+    old check.
+
+    Which rows are on time, and each row's tau, come from `timing`
+    (hil_timing.classify of this run's logs: the rule by which vm_jobs.sh
+    repeats an off-time run). A missing row set goes to `p` (functional);
+    the two bounds go to `bounds`, the part of the check the host's timing
+    can fail."""
     import join_logs
     np = join_logs.np
     dt = 1.0 / RATE_HZ
     cols, states = join_logs.join(os.path.join(d, "fw.csv"), os.path.join(d, "truth.csv"))
-    mono_fw = np.array([float(r["mono_s"]) for r in rows])
-    truth_mono = np.array([float(r["mono_s"]) for r in read_csv(os.path.join(d, "truth.csv"))])
-    # Lateness: (instant, how much a period or step came later than its
-    # nominal spacing); excursions are those over ON_TIME_TOL_S.
-    lat_fw = [(t, g - dt) for t, g in zip(mono_fw[1:], gaps(list(mono_fw))[1:]) if g > dt]
-    lat_rig = [(t, g - ENCODER_PERIOD_S) for t, g in zip(truth_mono[1:], gaps(list(truth_mono))[1:])
-               if g > ENCODER_PERIOD_S]
-    exc_fw = [x for x in lat_fw if x[1] > ON_TIME_TOL_S]
-    exc_rig = [x for x in lat_rig if x[1] > ON_TIME_TOL_S]
-    lat = sorted(lat_fw + lat_rig)
-    sel = np.array([s == "TRACKING" for s in states]) & (cols["t_s"] >= SETTLE_S)
-    # join_logs.join keeps the firmware rows inside the truth log with a
-    # finite t_s, in order: rebuild their mono_s to place the excursions.
-    t_s_fw = np.array([float(r["t_s"]) for r in rows])
-    kept = np.isfinite(t_s_fw) & (mono_fw >= truth_mono.min()) & (mono_fw <= truth_mono.max())
-    m = mono_fw[kept]
-    ex_t = np.array([t for t, _ in lat]) if lat else np.zeros(0)
-    ex_l = np.array([x for _, x in lat]) if lat else np.zeros(0)
-    tau = np.zeros(len(m))  # the largest lateness in the RECOVERY_S before each row
-    for i, t in enumerate(m):
-        lo, hi = np.searchsorted(ex_t, t - RECOVERY_S, side="right"), np.searchsorted(ex_t, t, side="right")
-        tau[i] = ex_l[lo:hi].max() if hi > lo else 0.0
-    on_time = sel & (tau <= ON_TIME_TOL_S)
-    late = sel & (tau > ON_TIME_TOL_S)
+    # timing's per-row lists are over the rows join_logs.join keeps (inside
+    # the truth log, a finite t_s), in order: the rows of cols.
+    sel = np.array(timing["judged"], dtype=bool)
+    tau = np.array(timing["tau"], dtype=float)  # the largest lateness in the RECOVERY_S before each row
+    on_time = np.array(timing["on_time"], dtype=bool)
+    late = np.array(timing["late"], dtype=bool)
+    assert len(sel) == len(cols["t_s"]), "hil_timing.classify and join_logs.join kept different rows"
+    exc_fw, exc_rig = timing["exc_fw"], timing["exc_rig"]
     exc = exc_fw + exc_rig
     sim_t = np.array([float(r["t_s"]) for r in sim_rows])
     sim_ok = np.array([r["state"] == "TRACKING" for r in sim_rows]) & (sim_t >= SETTLE_S)
@@ -326,7 +433,7 @@ def check_tracking(p, d, rows, sim_rows):
         if len(ref) > 2:
             a_max = max(a_max, float(np.max(np.abs(np.diff(ref, 2)))) / dt ** 2)
     print(f"timing: {len(exc)} excursions over {ON_TIME_TOL_S * 1e3:.0f} ms ({len(exc_fw)} firmware periods, "
-          f"{len(exc_rig)} rig steps), longest {1e3 * max(ex_l, default=0.0):.1f} ms; of {int(sel.sum())} rows "
+          f"{len(exc_rig)} rig steps), longest {1e3 * timing['longest_s']:.1f} ms; of {int(sel.sum())} rows "
           f"at t_s >= {SETTLE_S:g} s {int(on_time.sum())} on time, {int(late.sum())} within {RECOVERY_S:g} s after "
           f"an excursion; reference peak acceleration {a_max:.2f} m/s^2")
     if not p.check(sel.any(), f"no TRACKING rows at t_s >= {SETTLE_S} s"):
@@ -343,7 +450,7 @@ def check_tracking(p, d, rows, sim_rows):
             jit = 1e3 * a_max * float(tau[on_time].max()) ** 2
             print(f"  {a}: on time rms {hil_rms:.3f} mm, bound 2 x --sim's {sim_rms:.3f} mm over the same t_s "
                   f"+ a_max tau^2 ({1e3 * tau[on_time].max():.1f} ms: {jit:.3f} mm) = {2 * sim_rms + jit:.3f} mm")
-            p.check(hil_rms <= 2.0 * sim_rms + jit,
+            bounds.check(hil_rms <= 2.0 * sim_rms + jit,
                     f"rms {a} error {hil_rms:.3f} mm over the {int(on_time.sum())} on-time rows > 2 x "
                     f"{sim_rms:.3f} mm (winchctl --sim, same trajectory times) + {jit:.3f} mm (a_max tau^2)")
         if late.any():
@@ -353,7 +460,7 @@ def check_tracking(p, d, rows, sim_rows):
             print(f"  {a}: after excursions max {np.max(np.abs(e[late])):.3f} mm; bound 2 x --sim's max "
                   f"{sim_max:.3f} mm = {2 * sim_max:.3f} mm + a_max tau^2 "
                   f"({1e3 * tau[late].max():.1f} ms at most: up to {bound.max():.3f} mm)")
-            p.check(np.abs(e[late][worst]) <= bound[worst],
+            bounds.check(np.abs(e[late][worst]) <= bound[worst],
                     f"{a} error {np.abs(e[late][worst]):.3f} mm at t_s {cols['t_s'][late][worst]:.3f} s, more than "
                     f"{bound[worst]:.3f} mm (2 x --sim's max {sim_max:.3f} mm + a_max tau^2, tau "
                     f"{1e3 * tau[late][worst]:.1f} ms)")
@@ -625,10 +732,54 @@ def check_fault(out, job):
     finish(p, job)
 
 
+# ----------------------------------------------------------------- drive_mode
+
+COMMANDS_RE = re.compile(r"commands accepted: (\d+) Set_Input_Torque, (\d+) Set_Input_Vel, (\d+) Set_Input_Pos, "
+                         r"(\d+) Set_Controller_Mode")
+
+
+def check_drive_mode(out):
+    """config/realistic.yaml over vcan, its drives in velocity mode (vm_jobs.sh
+    job drive_mode): winchctl --can flew the loop and stopped cleanly; the
+    rig accepted velocity setpoints (Set_Input_Vel, the law's torque as
+    feed-forward) and the torques of the torque states, no position
+    setpoint, and a Set_Controller_Mode per drive for each change (torque at
+    arming, velocity for the flight, torque for the unload: at least 3 per
+    drive); and the error the firmware saw while tracking (its estimate
+    minus the reference, fw.csv) stayed within 2 mm RMS per axis."""
+    d, problems = attempts(out, "drive_mode")
+    show_job(d)
+    need_files(d, ["fw.exit", "fw.json", "fw.csv", "fw.txt", "serve.txt"])
+    p = Problems(problems)
+    code = int(read_text(os.path.join(d, "fw.exit")))
+    fw = json.load(open(os.path.join(d, "fw.json")))
+    print(f"winchctl: exit {code}, final state {fw['final_state']}, fault {fw['fault']}")
+    p.check(code == 0, f"winchctl exit {code}")
+    p.check(fw["final_state"] == "STOPPED", f"final state {fw['final_state']} ({fw['fault']})")
+    serve = read_text(os.path.join(d, "serve.txt"))
+    m = COMMANDS_RE.search(serve)
+    if p.check(m is not None, "winchsim serve printed no command counts"):
+        torque, vel, pos, mode = (int(v) for v in m.groups())
+        print(f"rig accepted: {torque} Set_Input_Torque, {vel} Set_Input_Vel, {pos} Set_Input_Pos, "
+              f"{mode} Set_Controller_Mode")
+        p.check(vel > 4 * 100, f"{vel} velocity setpoints (a second of flight at 100 Hz is 400)")
+        p.check(torque > 0, "no torque setpoint (PRETENSION runs in torque mode)")
+        p.check(pos == 0, f"{pos} position setpoints in velocity mode")
+        p.check(mode >= 3 * 4, f"{mode} mode changes (at least 3 per drive)")
+    rows = [r for r in read_csv(os.path.join(d, "fw.csv")) if r["state"] == "TRACKING"]
+    if p.check(len(rows) > 100, f"{len(rows)} TRACKING rows in the firmware's log"):
+        for axis in "xyz":
+            e = [float(r[f"{axis}e_m"]) - float(r[f"{axis}d_m"]) for r in rows]
+            rms = math.sqrt(sum(v * v for v in e) / len(e))
+            print(f"tracking, as the firmware saw it: {axis} RMS {1e3 * rms:.3f} mm over {len(e)} periods")
+            p.check(rms <= 2e-3, f"{axis} RMS {1e3 * rms:.3f} mm > 2 mm")
+    finish(p, "hil.drive_mode")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("job", choices=["socketcan", "two_process", "fault_silent_node", "fault_frozen_encoder",
-                                    "fault_axis_error"])
+                                    "fault_axis_error", "drive_mode"])
     ap.add_argument("out_dir")
     ap.add_argument("--bin", help="build's bin directory (two_process: winchctl --sim for the bound)")
     a = ap.parse_args()
@@ -636,6 +787,8 @@ def main():
     os.chdir(SRC)
     if a.job == "socketcan":
         check_socketcan(out)
+    elif a.job == "drive_mode":
+        check_drive_mode(out)
     elif a.job == "two_process":
         if not a.bin:
             ap.error("two_process needs --bin")

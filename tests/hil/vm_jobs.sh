@@ -10,6 +10,7 @@
 #
 # Jobs (the JOBS argument, a space-separated list; default all, in this order):
 #   two_process           winchsim serve + winchctl --can, paper-smooth, 8 s of tracking
+#                         (once more as two_process.2 if off time: run_job below)
 #   fault_silent_node     drive 2 falls silent while TRACKING paper-smooth (the grab moving)
 #   fault_frozen_encoder  drive 0's encoder estimate freezes while TRACKING paper-smooth
 #   fault_axis_error      drive 1 reports DRV_FAULT (and disarms itself) while TRACKING paper-smooth
@@ -36,7 +37,7 @@ set -u
 bin=$1
 gtest=$2
 out=$3
-jobs=${4:-"two_process fault_silent_node fault_frozen_encoder fault_axis_error socketcan candump"}
+jobs=${4:-"two_process fault_silent_node fault_frozen_encoder fault_axis_error drive_mode socketcan candump"}
 pairs=${CDPR_HIL_PAIRS:-vcan0,vcan1}
 rate=100 # under TCG the firmware runs at 100 Hz (tools/vcan-vm.md)
 
@@ -107,9 +108,14 @@ finish_prev() {
 
 # run_pair NAME SCENARIO TRACKING_S AFTER_CS [serve fault flags...]
 # Returns when winchctl has ended; its rig runs on (finish_prev).
+# The rig file of both sides and the firmware's motion: the paper's rig and
+# SCENARIO for TRACKING_S, unless the job sets rig_file, fw_rig and motion.
 run_pair() {
   name=$1 scenario=$2 duration=$3 after_cs=$4
   shift 4
+  : "${rig_file:=config/paper.yaml}"
+  : "${fw_rig:=--config config/paper.yaml --gains config/gains/tuned.yaml}"
+  motion=${job_motion:---scenario $scenario --duration $duration}
   next_pair
   # A single pair: the previous rig must be gone before this one starts.
   [ "$n_pairs" -gt 1 ] || finish_prev
@@ -123,8 +129,9 @@ run_pair() {
   } >"$w/job.txt"
   stamp "$w/times.txt" start
   (
-    timeout -k 5 120 "$bin/winchctl" --config config/paper.yaml --gains config/gains/tuned.yaml --can "$ifaces" \
-      --rate $rate --scenario "$scenario" --duration "$duration" --metrics "$w/fw.json" --log "$w/fw.csv" \
+    # shellcheck disable=SC2086 # $fw_rig and $motion are word lists
+    timeout -k 5 120 "$bin/winchctl" $fw_rig --can "$ifaces" \
+      --rate $rate $motion --metrics "$w/fw.json" --log "$w/fw.csv" \
       >"$w/fw.txt" 2>&1
     rc=$?
     now_cs >"$w/fw.end_cs"
@@ -140,7 +147,7 @@ run_pair() {
     i=$((i + 1))
   done
   stamp "$w/times.txt" firmware_boot
-  timeout -k 5 120 "$bin/winchsim" serve --config config/paper.yaml --can "$ifaces" --duration 60 \
+  timeout -k 5 120 "$bin/winchsim" serve --config "$rig_file" --can "$ifaces" --duration 60 \
     --truth-log "$w/truth.csv" "$@" >"$w/serve.txt" 2>&1 &
   serve=$!
   finish_prev
@@ -148,21 +155,57 @@ run_pair() {
   prev=$name prev_serve=$serve prev_after_cs=$after_cs prev_ifaces=$ifaces
 }
 
+# off_time NAME: the two-process job NAME ended cleanly (winchctl exit 0)
+# and was too disturbed for its tracking bounds to mean anything: fewer than
+# half of the rows hil.two_process_vcan judges on time (no firmware period or
+# rig step more than 5 ms late in the 0.5 s before; tests/hil/on_time.awk,
+# the rule of tests/hil/hil_timing.py). Waits for the job's rig first (the
+# truth log complete: the verdict is the one check_hil.py recomputes from the
+# same files), so nothing else runs while it reads them (well under a second
+# of awk; Python would take 15-20 s under TCG). The verdict goes to
+# NAME/on_time.txt for check_hil.py to compare with its own.
+off_time() {
+  [ -f "$scratch/$1/fw.exit" ] && read -r rc <"$scratch/$1/fw.exit" && [ "$rc" = 0 ] || return 1
+  finish_prev
+  awk -v RATE=$rate -v STEP=0.001 -v TOL=0.005 -v RECOVERY=0.5 -v SETTLE=4 -v MINFRAC=0.5 \
+    -f tests/hil/on_time.awk "$scratch/$1/truth.csv" "$scratch/$1/fw.csv" >"$scratch/$1/on_time.txt"
+}
+
 # run_job NAME SCENARIO TRACKING_S AFTER_CS [flags...]: run_pair, and again
-# (as NAME.2, NAME.3) while the firmware ended because a drive's 50 ms
-# watchdog expired (drive_error 0x01000000, WATCHDOG_TIMER_EXPIRED): a whole
-# guest stall of ~100 ms still happens under TCG on a busy host, and then the
-# run says nothing about what its job tests. check_hil.py judges the last
-# attempt and requires every earlier one's expiry to be explained by a gap
-# between two of its logged periods longer than the watchdog (a firmware that
-# stopped feeding it on its own would not show one, and fails).
+# (as NAME.2, NAME.3; at most 3 attempts), writing why into the repeated
+# attempt's retry.txt:
+#   watchdog  the firmware ended because a drive's 50 ms watchdog expired
+#             (drive_error 0x01000000, WATCHDOG_TIMER_EXPIRED): a whole guest
+#             stall of ~100 ms still happens under TCG on a busy host, and
+#             then the run says nothing about what its job tests. check_hil.py
+#             requires the expiry to be explained by a gap between two of its
+#             logged periods longer than the watchdog (a firmware that stopped
+#             feeding it on its own would not show one, and fails).
+#   timing    two_process only, once: the run ended cleanly but off time
+#             (off_time above: a qemu timing excursion after another, e.g. 198
+#             of them and 3 of 398 rows on time). check_hil.py accepts the
+#             retry only if this attempt failed nothing but the tracking
+#             bounds and is off time by its own reckoning too; a functional
+#             failure (exit, state, fault, the log) in any attempt still fails.
 run_job() {
   run_pair "$@"
   base=$1
   attempt=1
-  while [ $attempt -lt 3 ] && grep -q '"fault_detail": 16777216,' "$scratch/$prev/fw.json" 2>/dev/null; do
+  timing_retried=0
+  while [ $attempt -lt 3 ]; do
+    last=$prev
+    if grep -q '"fault_detail": 16777216,' "$scratch/$last/fw.json" 2>/dev/null; then
+      why="watchdog" what="a drive's watchdog expired (guest stall)"
+    elif [ "$base" = two_process ] && [ $timing_retried = 0 ] && off_time "$last"; then
+      timing_retried=1
+      read -r _ exc_fw exc_rig judged on_time <"$scratch/$last/on_time.txt"
+      why="timing" what="off time: $exc_fw firmware periods and $exc_rig rig steps over 5 ms late, $on_time of $judged judged rows on time (fewer than half)"
+    else
+      break
+    fi
     attempt=$((attempt + 1))
-    echo "job $prev: a drive's watchdog expired (guest stall): again as $base.$attempt"
+    echo "$why $what" >"$scratch/$last/retry.txt"
+    echo "job $last: $what: again as $base.$attempt"
     shift
     set -- "$base.$attempt" "$@"
     run_pair "$@"
@@ -207,6 +250,18 @@ for job in $jobs; do
     fault_axis_error)
       run_job fault_axis_error paper-smooth $fault_tracking_s $fault_after_cs \
         --fault-error-axis 1 --fault-error-at $fault_at_s
+      ;;
+    drive_mode)
+      # config/realistic.yaml as shipped: its drives in velocity mode (the
+      # rig emulates their loops at 8 kHz), the firmware sending
+      # Set_Input_Vel with the law's torque as feed-forward while it flies
+      # and torques in PRETENSION and the unload; its pick-and-place loop
+      # (16 s) from home. check_hil.py drive_mode counts the commands the
+      # rig accepted by kind.
+      rig_file=config/realistic.yaml fw_rig="--config config/realistic.yaml" \
+        job_motion="--trajectory config/trajectories/realistic_loop.csv" \
+        run_job drive_mode csv 16 $fault_after_cs
+      unset rig_file fw_rig job_motion
       ;;
     *) echo "vm_jobs.sh: unknown job $job" >&2 ;;
   esac
