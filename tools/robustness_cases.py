@@ -23,9 +23,10 @@ settling; and the tensions' null-space component (docs/metrics.md): the
 distribution's mean, the plant's mean, and the fight (true - commanded) RMS
 and max [N]. A case passes when the law's error is at most --ratio times
 nominal on every axis and the tensions meet the rate's smoothness bounds
-(tools/drive_modes.py BOUNDS). The true error of the geometry cases is also
-judged against --ratio x nominal and reported; it is not in the verdict: an
-encoder-fed estimate cannot see a pulley or a radius error (docs/results.md,
+(tools/drive_modes.py BOUNDS); for the plant cases (mass, EA) the true error
+must also be at most --ratio times nominal. The geometry cases' true error is
+reported with its ratio but not judged: an encoder-fed estimate cannot see a
+pulley or a radius error (docs/results.md,
 "Robustness in the drive-loop mode"). Exits 1 if a case fails.
 
   tools/robustness_cases.py --config config/realistic.yaml \\
