@@ -2,7 +2,7 @@
 # they share (the firmware against the simulated rig in one process, the
 # rig served on SocketCAN). The only code that takes a whole RigConfig and
 # turns loader errors into exit codes. May use every module.
-add_library(cdpr_app STATIC sim_run.cpp serve.cpp scenario_choice.cpp compare.cpp preflight.cpp)
+add_library(cdpr_app STATIC sim_run.cpp serve.cpp scenario_choice.cpp compare.cpp preflight.cpp emulated_drives.cpp)
 target_link_libraries(cdpr_app PUBLIC cdpr_firmware cdpr_sim cdpr_loader)
 
 # winchctl: CLI and wiring (winchctl_main.cpp), one file per mode.

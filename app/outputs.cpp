@@ -49,4 +49,9 @@ void make_parent_dirs(const std::string& path) {
   if (!path.empty() && std::filesystem::path(path).has_parent_path())
     std::filesystem::create_directories(std::filesystem::path(path).parent_path());
 }
+void report_drive_check(const std::vector<std::string>& findings, nlohmann::json& j) {
+  for (const std::string& f : findings) std::fprintf(stderr, "winchctl: drive check: %s\n", f.c_str());
+  j["drive_check"] = findings;
+}
+
 }  // namespace cdpr::winchctl

@@ -9,10 +9,29 @@
 
 #include <nlohmann/json.hpp>
 
+#include "firmware/firmware.hpp"
 #include "firmware/loop_timing.hpp"
 #include "firmware/telemetry_log.hpp"
 
 namespace cdpr::winchctl {
+
+// winchctl's exit codes (docs/firmware.md, "Exit codes"); 128 + N after a
+// second signal (app/signals.hpp).
+inline constexpr int kExitStopped = 0;  // the run ended in STOPPED
+inline constexpr int kExitFault = 1;    // it ended in FAULT (or --plots failed)
+inline constexpr int kExitRefused = 2;  // bad input: refused before anything was sent to a drive
+// BOOT's check refused the drives (FAULT drive_check): they were asked for
+// their version and settings, nothing was armed, nothing moved.
+inline constexpr int kExitDrivesRefused = 3;
+
+[[nodiscard]] constexpr int run_exit_code(FirmwareState final_state, FirmwareFault fault) noexcept {
+  if (final_state == FirmwareState::kStopped) return kExitStopped;
+  return fault == FirmwareFault::kDriveCheck ? kExitDrivesRefused : kExitFault;
+}
+
+// BOOT's findings about the drives (describe_drive_check): each on stderr,
+// and as "drive_check" in the metrics JSON.
+void report_drive_check(const std::vector<std::string>& findings, nlohmann::json& j);
 
 struct Outputs {
   std::string metrics_path, log_path, plots_dir;

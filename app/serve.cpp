@@ -5,6 +5,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "app/emulated_drives.hpp"
 #include "hal/clock.hpp"
 #include "hal/socketcan_bus.hpp"
 
@@ -18,6 +19,7 @@ ServeResult serve_rig(const RigConfig& cfg, const std::vector<std::string>& ifac
   for (std::size_t b = 0; b < cfg.can.buses.size(); ++b)
     buses.push_back(sockets[std::min(b, sockets.size() - 1)].get());
   SimulatedRig rig(cfg.model, cfg.can, cfg.sim, opt.plant, buses, opt.faults, opt.disturbance, cfg.model.p_WHome);
+  if (const auto ids = emulated_drive_identities(cfg)) rig.set_drive_identities(*ids);
 
   std::FILE* log = nullptr;
   if (!opt.truth_log.empty()) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 
+#include "app/emulated_drives.hpp"
 #include "control/kinematics.hpp"
 #include "control/tension_distribution.hpp"
 #include "firmware/periodic_loop.hpp"
@@ -91,6 +92,7 @@ FirmwareSimRun::FirmwareSimRun(const RigConfig& config, const Scenario& sc, cons
   rig_cfg.model.p_WHome = sc.p_WG_start_m;
   rig_ = std::make_unique<SimulatedRig>(rig_cfg.model, rig_cfg.can, rig_cfg.sim, opt.plant, rig_buses_, opt.faults,
                                         sc.disturbance, sc.p_WG_start_m);
+  if (const auto ids = emulated_drive_identities(rig_cfg)) rig_->set_drive_identities(*ids);
   rig_->set_tension_samples_per_step(tension_samples_per_period(dt_s_));
   std::vector<CanBus*> fw_view = fw_buses_;  // what the firmware is given
   if (opt.wrap_bus != nullptr)
@@ -252,6 +254,8 @@ void FirmwareSimRun::finish() {
   res_.reaction = fw_->reaction();
   res_.fault_reaction_s = fw_->fault_time_s();
   res_.counters = fw_->counters();
+  res_.drives_checked = fw_->drive_check().enabled();
+  res_.drive_check_findings = describe_drive_check(fw_->drive_check(), cfg_.can);
   res_.timing.rx_to_tx_us = latency_stats(rx_to_tx_us_);
   for (std::size_t b = 0; b < wires_.size(); ++b) {
     BusReport r;

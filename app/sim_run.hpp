@@ -103,7 +103,9 @@ struct FirmwareSimResult {
   double min_z_m = 1e30;           // lowest true height while airborne, outside LANDING/STOPPED
   bool floor_hit = false;          // the grab touched the floor outside LANDING (a fall)
   FirmwareCounters counters{};
-  LoopTiming timing{};  // meaningful with realtime = true
+  bool drives_checked = false;                    // BOOT's drive check ran (the rig file names can.endpoints_file)
+  std::vector<std::string> drive_check_findings;  // what it found (describe_drive_check), empty: nothing
+  LoopTiming timing{};                            // meaningful with realtime = true
   std::vector<BusReport> buses;
 };
 

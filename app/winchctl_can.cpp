@@ -219,6 +219,7 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   const TelemetryLogStats log_stats = tlog ? tlog->close() : TelemetryLogStats{};
   const TelemetryLogStats candump_stats = w.recorder ? w.recorder->close() : TelemetryLogStats{};
   nlohmann::json j = can_json(fw, sc, fs, loop, rx_to_tx_us, w, elapsed_s);
+  report_drive_check(describe_drive_check(fw.drive_check(), cfg.can), j);
   if (tlog) {
     warn_incomplete("log", main_log, log_stats);
     j["log"] = log_json(main_log, log_stats);
@@ -237,7 +238,7 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
     write_text_file(metrics_file, j.dump(2) + "\n");
     if (!run_plot_script(main_log, out.plots_dir, metrics_file, std::string(controller_name(fs.controller)))) return 1;
   }
-  return fw.state() == FirmwareState::kStopped ? 0 : 1;
+  return run_exit_code(fw.state(), fw.fault());
 }
 
 }  // namespace cdpr::winchctl

@@ -92,6 +92,13 @@ int run_simulated(const RigConfig& cfg, Args& a, double rate) {
 
 int run(Args& a) {
   RigConfig cfg = load_rig_config(a.config_path);
+  if (a.replay_path.empty() && !cfg.drive_endpoints) {
+    std::fprintf(stderr,
+                 "winchctl: %s: can.endpoints_file is not set: without the drives' endpoint ids their firmware and "
+                 "settings cannot be checked before arming (docs/drives.md, \"Checks at BOOT\")\n",
+                 a.config_path.c_str());
+    return kExitRefused;
+  }
   if (!a.gains_path.empty()) load_gains_file(a.gains_path, cfg.gains);
   if (!a.replay_path.empty()) {
     if (a.sim || !a.candump_path.empty()) {

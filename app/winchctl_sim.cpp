@@ -164,6 +164,7 @@ int run_sim(const RigConfig& cfg, const Scenario& sc, const SimRequest& req, con
   const TelemetryLogStats candump_stats = recorder ? recorder->close() : TelemetryLogStats{};
   print_summary(r, sc, req.realtime);
   nlohmann::json j = sim_json(r, req.realtime);
+  report_drive_check(r.drive_check_findings, j);
   add_signal_json(j, r.aborted);
   if (tlog) {
     warn_incomplete("log", main_log, log_stats);
@@ -180,7 +181,7 @@ int run_sim(const RigConfig& cfg, const Scenario& sc, const SimRequest& req, con
                 static_cast<unsigned long long>(candump_stats.rows_dropped));
   }
   if (!out.metrics_path.empty()) write_text_file(out.metrics_path, j.dump(2) + "\n");
-  const int status = r.aborted ? interrupted_exit_code() : r.final_state == FirmwareState::kStopped ? 0 : 1;
+  const int status = r.aborted ? interrupted_exit_code() : run_exit_code(r.final_state, r.fault);
   if (!out.plots_dir.empty()) {
     const std::string metrics_file = (fs::path(out.plots_dir) / "metrics.json").string();
     write_text_file(metrics_file, j.dump(2) + "\n");

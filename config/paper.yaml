@@ -113,6 +113,11 @@ sim:
 # CAN buses at 1 Mbit/s, two ODrives each (docs/can_protocol.md, "Bus load":
 # at 1 kHz one bus with all four drives would be 92 % busy worst case).
 can:
+  # The drives' endpoint ids and types, from the flat_endpoints.json of
+  # their firmware release and board (relative to this file): BOOT reads
+  # each drive's version and settings through them and refuses to arm on a
+  # mismatch (docs/drives.md, "Checks at BOOT").
+  endpoints_file: odrive/fw0.6.10-hw6.2.0.json
   buses:
     - {name: A, bitrate_bps: 1000000}
     - {name: B, bitrate_bps: 1000000}

@@ -190,6 +190,7 @@ drives:
   current_limit_A: 64.0                # D6374: 3.86 N m peak at 70 A (datasheet), 64 A x 0.0551 = 3.5 N m
   torque_constant_Nm_per_A: 0.0551     # 8.27 / 150 KV (ODrive D6374 datasheet)
   torque_lim_Nm: 3.5                   # = rig.winches.motor_torque_limit_Nm
+  encoder_bandwidth_rad_s: 1000.0      # ODrive default; the emulated PLL's is sim.sensors.encoder_pll_bandwidth_rad_s
 
 sim:
   substep_s: 2.0e-4       # RK4; the stiffest mode (drum on cable, ~70-100 Hz) is well resolved
@@ -210,6 +211,11 @@ sim:
 # 1 Mbit/s, the node ids below, heartbeat rate 100 ms, encoder estimate rate
 # 1 ms, axis watchdog enabled with a 0.05 s timeout.
 can:
+  # The drives' endpoint ids and types, from the flat_endpoints.json of
+  # their firmware release and board (relative to this file): BOOT reads
+  # each drive's version and settings through them and refuses to arm on a
+  # mismatch (docs/drives.md, "Checks at BOOT").
+  endpoints_file: odrive/fw0.6.10-hw6.2.0.json
   buses:
     - {name: A, bitrate_bps: 1000000}
     - {name: B, bitrate_bps: 1000000}

@@ -72,6 +72,7 @@ struct DriveSettings {
   double torque_lim_Nm = 1e30;                       // motor.config.torque_lim (inf)
   double input_vel_scale_rev_per_s_per_lsb = 0.001;  // Set_Input_Pos feed-forward scales
   double input_torque_scale_Nm_per_lsb = 0.001;
+  double encoder_bandwidth_rad_s = 1000.0;  // the drive's encoder PLL (ODrive default)
   // min(current_lim x torque_constant, torque_lim): what the drive can give.
   [[nodiscard]] double torque_limit_Nm() const noexcept {
     const double by_current = current_limit_A * torque_constant_Nm_per_A;

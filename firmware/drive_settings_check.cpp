@@ -10,7 +10,7 @@ namespace {
 
 using odrive::DriveSetting;
 
-void set(ExpectedDriveSettings& e, DriveSetting s, double v) { e[static_cast<std::size_t>(s)] = {true, v}; }
+constexpr double kFloatMax = 3.4028234663852886e38;
 
 double ms(double s) { return std::round(s * 1000.0); }
 
@@ -30,35 +30,66 @@ std::string number(double v) {
 
 }  // namespace
 
-ExpectedDriveSettings expected_drive_settings(const DriveSettings& d, const CanConfig& can, std::size_t index) {
+std::array<double, odrive::kDriveSettingCount> drive_setting_values(const DriveSettings& d, const CanConfig& can,
+                                                                    std::size_t index) {
   const DriveConfig& drive = can.drives.at(index);
+  std::array<double, odrive::kDriveSettingCount> v{};
+  const auto put = [&v](DriveSetting s, double x) { v[static_cast<std::size_t>(s)] = x; };
+  put(DriveSetting::kNodeId, drive.node_id);
+  put(DriveSetting::kHeartbeatRateMs, ms(can.heartbeat_period_s));
+  put(DriveSetting::kEncoderRateMs, ms(can.encoder_period_s));
+  put(DriveSetting::kEnableWatchdog, can.watchdog_timeout_s > 0.0 ? 1.0 : 0.0);
+  put(DriveSetting::kWatchdogTimeout, can.watchdog_timeout_s);  // 0 when off (then not checked)
+  put(DriveSetting::kVelLimit, d.vel_limit_rev_per_s);
+  put(DriveSetting::kEnableVelLimit, d.enable_vel_limit ? 1.0 : 0.0);
+  put(DriveSetting::kEnableTorqueModeVelLimit, d.enable_torque_mode_vel_limit ? 1.0 : 0.0);
+  put(DriveSetting::kEnableOverspeedError, d.enable_overspeed_error ? 1.0 : 0.0);
+  put(DriveSetting::kVelLimitTolerance, d.vel_limit_tolerance);
+  // An unbounded torque: the largest float (ODrive's inf is not an SDO float).
+  const double torque_lim_Nm = std::isfinite(d.torque_lim_Nm) && d.torque_lim_Nm < 1e29 ? d.torque_lim_Nm : kFloatMax;
+  put(DriveSetting::kTorqueSoftMin, -torque_lim_Nm);
+  put(DriveSetting::kTorqueSoftMax, torque_lim_Nm);
+  put(DriveSetting::kCurrentSoftMax, d.current_limit_A);
+  put(DriveSetting::kTorqueConstant, d.torque_constant_Nm_per_A);
+  put(DriveSetting::kControlMode, static_cast<double>(odrive::ControlMode::kPositionControl));  // ODrive defaults
+  put(DriveSetting::kInputMode, static_cast<double>(odrive::InputMode::kPassthrough));
+  put(DriveSetting::kPosGain, d.pos_gain_per_s);
+  put(DriveSetting::kVelGain, d.vel_gain_Nm_s_per_rev);
+  put(DriveSetting::kVelIntegratorGain, d.vel_integrator_gain_Nm_per_rev);
+  put(DriveSetting::kVelIntegratorLimit, std::isfinite(d.vel_integrator_limit_Nm) && d.vel_integrator_limit_Nm < 1e29
+                                             ? d.vel_integrator_limit_Nm
+                                             : kFloatMax);
+  put(DriveSetting::kInputVelScale, std::round(1.0 / d.input_vel_scale_rev_per_s_per_lsb));
+  put(DriveSetting::kInputTorqueScale, std::round(1.0 / d.input_torque_scale_Nm_per_lsb));
+  put(DriveSetting::kEncoderBandwidth, d.encoder_bandwidth_rad_s);
+  return v;
+}
+
+ExpectedDriveSettings expected_drive_settings(const DriveSettings& d, const CanConfig& can, std::size_t index) {
+  const std::array<double, odrive::kDriveSettingCount> v = drive_setting_values(d, can, index);
   ExpectedDriveSettings e{};
-  set(e, DriveSetting::kNodeId, drive.node_id);
-  set(e, DriveSetting::kHeartbeatRateMs, ms(can.heartbeat_period_s));
-  set(e, DriveSetting::kEncoderRateMs, ms(can.encoder_period_s));
-  set(e, DriveSetting::kEnableWatchdog, can.watchdog_timeout_s > 0.0 ? 1.0 : 0.0);
-  if (can.watchdog_timeout_s > 0.0) set(e, DriveSetting::kWatchdogTimeout, can.watchdog_timeout_s);
-  set(e, DriveSetting::kVelLimit, d.vel_limit_rev_per_s);
-  set(e, DriveSetting::kEnableVelLimit, d.enable_vel_limit ? 1.0 : 0.0);
-  set(e, DriveSetting::kEnableTorqueModeVelLimit, d.enable_torque_mode_vel_limit ? 1.0 : 0.0);
-  set(e, DriveSetting::kEnableOverspeedError, d.enable_overspeed_error ? 1.0 : 0.0);
-  set(e, DriveSetting::kVelLimitTolerance, d.vel_limit_tolerance);
-  if (std::isfinite(d.torque_lim_Nm)) {
-    set(e, DriveSetting::kTorqueSoftMin, -d.torque_lim_Nm);
-    set(e, DriveSetting::kTorqueSoftMax, d.torque_lim_Nm);
+  const auto check = [&](DriveSetting s) { e[static_cast<std::size_t>(s)] = {true, v[static_cast<std::size_t>(s)]}; };
+  for (DriveSetting s :
+       {DriveSetting::kNodeId, DriveSetting::kHeartbeatRateMs, DriveSetting::kEncoderRateMs,
+        DriveSetting::kEnableWatchdog, DriveSetting::kVelLimit, DriveSetting::kEnableVelLimit,
+        DriveSetting::kEnableTorqueModeVelLimit, DriveSetting::kEnableOverspeedError, DriveSetting::kVelLimitTolerance,
+        DriveSetting::kCurrentSoftMax, DriveSetting::kTorqueConstant, DriveSetting::kVelGain})
+    check(s);
+  if (can.watchdog_timeout_s > 0.0) check(DriveSetting::kWatchdogTimeout);
+  if (std::isfinite(d.torque_lim_Nm) && d.torque_lim_Nm < 1e29) {
+    check(DriveSetting::kTorqueSoftMin);
+    check(DriveSetting::kTorqueSoftMax);
   }
-  set(e, DriveSetting::kCurrentSoftMax, d.current_limit_A);
-  set(e, DriveSetting::kTorqueConstant, d.torque_constant_Nm_per_A);
-  set(e, DriveSetting::kVelGain, d.vel_gain_Nm_s_per_rev);
   if (d.mode != DriveCommandMode::kTorque) {
-    set(e, DriveSetting::kVelIntegratorGain, d.vel_integrator_gain_Nm_per_rev);
+    check(DriveSetting::kVelIntegratorGain);
     if (std::isfinite(d.vel_integrator_limit_Nm) && d.vel_integrator_limit_Nm < 1e29)
-      set(e, DriveSetting::kVelIntegratorLimit, d.vel_integrator_limit_Nm);
+      check(DriveSetting::kVelIntegratorLimit);
+    check(DriveSetting::kEncoderBandwidth);  // the drive's own loops run on its PLL's estimate
   }
   if (d.mode == DriveCommandMode::kPosition) {
-    set(e, DriveSetting::kPosGain, d.pos_gain_per_s);
-    set(e, DriveSetting::kInputVelScale, std::round(1.0 / d.input_vel_scale_rev_per_s_per_lsb));
-    set(e, DriveSetting::kInputTorqueScale, std::round(1.0 / d.input_torque_scale_Nm_per_lsb));
+    check(DriveSetting::kPosGain);
+    check(DriveSetting::kInputVelScale);
+    check(DriveSetting::kInputTorqueScale);
   }
   return e;
 }

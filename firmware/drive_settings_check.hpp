@@ -13,10 +13,10 @@
 //   current soft max, Kt        drives.current_limit_A, torque_constant_Nm_per_A
 //   vel_gain                    in every mode: the torque-mode limiter's slope, the velocity loop's gain
 //   vel_integrator gain, limit  velocity and position mode (the limit when finite)
+//   encoder bandwidth           velocity and position mode (drives.encoder_bandwidth_rad_s)
 //   pos_gain, feed-forward scales  position mode (Set_Input_Pos's counts per unit)
 // Not compared: the persisted control and input modes (the firmware sets
-// both with Set_Controller_Mode at ARMING and at every change of state) and
-// the encoder bandwidth (no rig-file key yet).
+// both with Set_Controller_Mode at ARMING and at every change of state).
 #pragma once
 
 #include <array>
@@ -38,8 +38,18 @@ struct ExpectedDriveSetting {
 
 using ExpectedDriveSettings = std::array<ExpectedDriveSetting, odrive::kDriveSettingCount>;
 
-// The values drive `index` (cable order) must report. Throws
-// std::out_of_range for an index beyond can.drives.
+// Every setting of drive `index` (cable order) as the rig file has it, in
+// the drive's units: what `winchctl configure-drives` writes and what the
+// emulated drives report by default. Where the rig file leaves a setting
+// open: the ODrive defaults for the persisted modes (POSITION_CONTROL,
+// PASSTHROUGH), 0 for the timeout of a watchdog that is off; an unbounded
+// limit is the largest float. Throws std::out_of_range for an index beyond can.drives.
+[[nodiscard]] std::array<double, odrive::kDriveSettingCount> drive_setting_values(const DriveSettings& drives,
+                                                                                  const CanConfig& can,
+                                                                                  std::size_t index);
+
+// Of those, the ones drive `index` must report (checked), by the rules
+// above. Throws std::out_of_range for an index beyond can.drives.
 [[nodiscard]] ExpectedDriveSettings expected_drive_settings(const DriveSettings& drives, const CanConfig& can,
                                                             std::size_t index);
 

@@ -56,6 +56,7 @@ Firmware::Firmware(const FirmwareConfig& config, std::span<CanBus* const> buses,
       controller_(make_controller(settings.controller, config_.model, config_.gains)),
       cycle_(config_.model, *controller_, firmware_cycle_settings(settings, config)),
       monitor_(config_, dt_s_, settings.home_residual_tolerance_m, buses.size()),
+      check_(config_, dt_s_),
       pretension_(pretension_settings(settings), cycle_.holding_tensions(config_.model.p_WHome).tension_N),
       stops_(trajectory, settings.stop_min_s, landing_pose_m(config_), config_.safety.landing_speed_mps) {
   last_good_p_WG_m_ = config.model.p_WHome;
@@ -196,9 +197,11 @@ void Firmware::fail(FirmwareFault f, int drive, std::uint32_t detail, std::int64
     case FirmwareState::kArming:
     case FirmwareState::kLanding:
       if (state_ == FirmwareState::kLanding && !landed) break;
-      // The grab rests on its support (or already on the floor); nothing is lifted.
+      // The grab rests on its support (or already on the floor); nothing is
+      // lifted. A drive that failed the check was never armed: Idle, not
+      // Estop, leaves it without an error for the next start.
       reaction_ = FaultReaction::kDisarm;
-      finish(FirmwareState::kFault, true, now_ns);
+      finish(FirmwareState::kFault, f != FirmwareFault::kDriveCheck, now_ns);
       return;
     case FirmwareState::kPretension:
     case FirmwareState::kSetDown:
@@ -233,10 +236,24 @@ void Firmware::plan_stop(double decel_mps2) noexcept {
   stops_.plan_stop(state_ == FirmwareState::kTracking, telemetry_.tracking_t_s, telemetry_.cycle.reference, decel_mps2);
 }
 
+// The drive check runs from the first period; once every drive's check has
+// ended (so the refusal lists them all), a failure is a fault, except for a
+// drive that has sent nothing at all (no heartbeat either): that one is
+// left to the boot timeout, whose hint is its power and wiring.
 void Firmware::on_boot(std::int64_t now_ns, double in_state_s) noexcept {
+  check_.step(io_, now_ns);
+  if (const int bad = check_.first_failed(); bad >= 0 && check_.done()) {
+    const DriveCheckRecord& r = check_.record(static_cast<std::size_t>(bad));
+    const bool silent = (r.failure == DriveCheckFailure::kNoVersion || r.failure == DriveCheckFailure::kNoAnswer) &&
+                        !io_.drives()[static_cast<std::size_t>(bad)].status().heartbeat_seen;
+    if (!silent) {
+      fail(FirmwareFault::kDriveCheck, bad, static_cast<std::uint32_t>(r.failure), now_ns);
+      return;
+    }
+  }
   const int missing =
       io_.first_drive_not([](const WinchDrive& d) { return d.status().heartbeat_seen && d.status().encoder_seen; });
-  if (missing == kNumCables) {
+  if (missing == kNumCables && check_.passed()) {
     // The grab is at the configured home at power-up (docs/firmware.md).
     // The home lengths are those under the pretension's holding tensions
     // (with cable stretch: the drums then pay out their unstretched lengths).
@@ -248,7 +265,7 @@ void Firmware::on_boot(std::int64_t now_ns, double in_state_s) noexcept {
       enter(FirmwareState::kArming, now_ns);
     }
   } else if (in_state_s > settings_.boot_timeout_s) {
-    fail(FirmwareFault::kBootTimeout, missing, 0, now_ns);
+    fail(FirmwareFault::kBootTimeout, missing < kNumCables ? missing : check_.first_failed(), 0, now_ns);
   }
 }
 

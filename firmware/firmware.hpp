@@ -6,8 +6,11 @@
 // allocates, throws, locks or logs.
 //
 // States and their physical meaning (docs/firmware.md, docs/safety.md):
-//   BOOT        drives powered, axes idle; waiting for every drive's heartbeat
-//               and encoder estimate. The grab rests at the configured home.
+//   BOOT        drives powered, axes idle; every drive's version and settings
+//               read and checked against the rig file (firmware/drive_check.hpp:
+//               a mismatch is FAULT drive_check, nothing armed); waiting for
+//               every drive's heartbeat and encoder estimate. The grab rests
+//               at the configured home.
 //   ARMING      Clear_Errors, Set_Controller_Mode(torque, passthrough) and a
 //               zero torque setpoint sent; 20 ms later (after they are on the
 //               wire: lower ids win arbitration) Set_Axis_State(closed loop),
@@ -46,6 +49,7 @@
 #include "control/controller.hpp"
 #include "control/cycle.hpp"
 #include "control/trajectory.hpp"
+#include "firmware/drive_check.hpp"
 #include "firmware/drive_io.hpp"
 #include "firmware/firmware_config.hpp"
 #include "firmware/firmware_fault.hpp"
@@ -144,7 +148,8 @@ class Firmware {
   [[nodiscard]] int fault_drive() const noexcept { return fault_drive_; }  // -1 if none
   // The fault's detail: the axis error bits (drive faults and
   // arming_timeout: the unarmed drive's active errors), the bus index
-  // (bus faults), the cycle's Fault (control), else 0.
+  // (bus faults), the cycle's Fault (control), the DriveCheckFailure
+  // (drive_check), else 0.
   [[nodiscard]] std::uint32_t fault_detail() const noexcept { return fault_detail_; }
   [[nodiscard]] FaultReaction reaction() const noexcept { return reaction_; }
   // Time from the fault's detection to the end of its reaction (disarmed), s; < 0 while reacting.
@@ -155,6 +160,8 @@ class Firmware {
   [[nodiscard]] const FirmwareTelemetry& telemetry() const noexcept { return telemetry_; }
   [[nodiscard]] const FirmwareCounters& counters() const noexcept { return counters_; }
   [[nodiscard]] const WinchDrive& drive(int i) const noexcept { return io_.drives()[static_cast<std::size_t>(i)]; }
+  // BOOT's check of the drives (its findings: describe_drive_check()).
+  [[nodiscard]] const DriveCheck& drive_check() const noexcept { return check_; }
   [[nodiscard]] std::size_t bus_count() const noexcept { return io_.bus_count(); }
 
  private:
@@ -194,6 +201,7 @@ class Firmware {
   std::unique_ptr<Controller> controller_;
   ControlCycle cycle_;
   SafetyMonitor monitor_;
+  DriveCheck check_;
   PretensionCheck pretension_;
   // HOLDING's and FAULT_HOLD's reference (along the path from TRACKING,
   // straight from a stop under way) and LANDING's.

@@ -5,11 +5,13 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 
 #include "control/controller.hpp"
 #include "control/cycle.hpp"
 #include "control/rig_model.hpp"
 #include "hal/can_config.hpp"
+#include "hal/drive_endpoints.hpp"
 
 namespace cdpr {
 
@@ -69,6 +71,11 @@ struct FirmwareConfig {
   CanConfig can{};
   SafetyConfig safety{};
   EstimatorConfig estimator{};
+  // The drives' endpoint ids (can.endpoints_file): BOOT checks every
+  // drive's version and settings against the rig file before arming
+  // (firmware/drive_check.hpp). Nothing: no check (code-built configs in
+  // tests; winchctl refuses a rig file without it).
+  std::optional<odrive::DriveEndpoints> drive_endpoints{};
 };
 
 // The rig file's estimator applied to a cycle's settings. One rule

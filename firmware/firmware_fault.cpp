@@ -23,6 +23,7 @@ std::string_view firmware_fault_name(FirmwareFault f) noexcept {
     case FirmwareFault::kBusErrors: return "bus_errors";
     case FirmwareFault::kFkResidual: return "fk_residual";
     case FirmwareFault::kSetpointRange: return "setpoint_range";
+    case FirmwareFault::kDriveCheck: return "drive_check";
   }
   return "unknown";
 }
@@ -33,6 +34,9 @@ std::string_view firmware_fault_hint(FirmwareFault f) noexcept {
       return "a drive sent no heartbeat or encoder estimate: check its power, its CAN wiring and termination, and "
              "that can.drives names its node id and bus";
     case FirmwareFault::kArmingTimeout: return "a drive did not enter closed loop: read its error bits (odrivetool)";
+    case FirmwareFault::kDriveCheck:
+      return "a drive is not what the rig file says (its firmware, node id, serial number or settings; each finding "
+             "is listed): `winchctl configure-drives` writes the rig file's settings to the drives";
     case FirmwareFault::kHomeInconsistent:
       return "the cable lengths at home do not meet in one point: the grab is not on its home support, or the "
              "geometry (pulleys_m, drum_radius_m) is wrong";

@@ -30,6 +30,7 @@ enum class FirmwareFault : std::uint16_t {
   kBusErrors = 16,           // send failures, receive overflow or error-passive past their thresholds
   kFkResidual = 17,          // the lengths stopped meeting in one point (drum slip, wrong length)
   kSetpointRange = 18,       // a drive-loop setpoint or feed-forward did not fit its message (never wrapped)
+  kDriveCheck = 19,          // BOOT: a drive's identity, firmware or settings are not the rig file's (nothing armed)
 };
 
 // How a fault is met (docs/safety.md). Numbered, stable.

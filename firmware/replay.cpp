@@ -56,7 +56,9 @@ bool is_command(const odrive::Message& m) noexcept {
   return std::holds_alternative<odrive::Estop>(m) || std::holds_alternative<odrive::SetAxisState>(m) ||
          std::holds_alternative<odrive::SetControllerMode>(m) || std::holds_alternative<odrive::SetInputTorque>(m) ||
          std::holds_alternative<odrive::SetLimits>(m) || std::holds_alternative<odrive::Reboot>(m) ||
-         std::holds_alternative<odrive::ClearErrors>(m) || std::holds_alternative<odrive::Request>(m);
+         std::holds_alternative<odrive::ClearErrors>(m) || std::holds_alternative<odrive::Request>(m) ||
+         std::holds_alternative<odrive::SetInputVel>(m) || std::holds_alternative<odrive::SetInputPos>(m) ||
+         std::holds_alternative<odrive::RxSdo>(m);
 }
 
 std::string join(const std::vector<std::string>& v) {
@@ -219,6 +221,14 @@ class Replay {
   // that claims it. True if a drive handled it.
   bool claim_received(const odrive::Decoded& d, std::size_t iface, std::int64_t time_ns) {
     const bool is_estimate = std::holds_alternative<odrive::EncoderEstimates>(d.msg);
+    // A set still incomplete half an encoder period after it began is
+    // evaluated as it is before the next period's estimate joins it: one
+    // late or missing estimate (traffic at BOOT, a lost frame) must not
+    // shift every later set by a drive.
+    const bool any_fresh = std::any_of(fresh_.begin(), fresh_.end(), [](bool f) { return f; });
+    if (is_estimate && sum_.homed && fixed_period_ns_ == 0 && any_fresh &&
+        1e-9 * static_cast<double>(time_ns - set_start_ns_) > 0.5 * encoder_period_s_)
+      evaluate(last_estimate_ns_, false);
     for (std::size_t b = 0; b < iface_of_bus_.size(); ++b) {
       if (iface_of_bus_[b] != iface) continue;
       for (std::size_t i = 0; i < kNumCables; ++i) {
@@ -228,7 +238,11 @@ class Replay {
         if (drives_[i]->status().frames_rejected != rejected) ++sum_.frames_rejected;
         if (drives_[i]->status().frames_used != used) {
           ++sum_.frames_used;
-          if (is_estimate) fresh_[i] = true;
+          if (is_estimate) {
+            if (std::none_of(fresh_.begin(), fresh_.end(), [](bool f) { return f; })) set_start_ns_ = time_ns;
+            fresh_[i] = true;
+            last_estimate_ns_ = time_ns;
+          }
         }
         return true;
       }
@@ -306,6 +320,8 @@ class Replay {
   std::int64_t fixed_period_ns_;
   Vec4 tension_N_ = Vec4::Zero();
   std::array<bool, kNumCables> fresh_{};
+  std::int64_t set_start_ns_ = 0;  // the first estimate of the set being gathered
+  std::int64_t last_estimate_ns_ = 0;
   std::int64_t last_eval_ns_ = 0, next_eval_ns_ = 0;
 };
 

@@ -22,7 +22,11 @@
 // Evaluations, from the homing frame on:
 //   * default: at every frame that completes a set of fresh encoder
 //     estimates (every drive has reported once since the last evaluation),
-//     stamped with that frame's time; the period of the control math is the
+//     stamped with that frame's time; a set still incomplete when an
+//     estimate comes more than half an encoder period after its first is
+//     evaluated as it is (stamped with its last estimate's time) before
+//     that estimate starts the next, so one late or lost frame does not
+//     shift every later set by a drive; the period of the control math is the
 //     time since the last evaluation rounded to a whole number of the
 //     config's can.encoder_period_s (the drives send cyclically; bus
 //     arbitration only jitters the arrival);

@@ -23,6 +23,10 @@ struct CanBusConfig {
 struct DriveConfig {
   std::uint8_t node_id = 0;  // ODrive CANSimple node id, 0..63, unique per bus
   std::size_t bus = 0;       // index into CanConfig::buses
+  // The drive's serial number (48 bits, as odrivetool prints it in hex), if
+  // the rig file records it: checked at BOOT (Address, ODrive >= 0.6.9).
+  // 0: not recorded.
+  std::uint64_t serial_number = 0;
 };
 
 struct CanConfig {

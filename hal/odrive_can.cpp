@@ -94,6 +94,7 @@ DecodeStatus decode(const CanFrame& f, TxSdo& out) noexcept {
   if (const DecodeStatus s = check_data<TxSdo>(f); s != DecodeStatus::kOk) return s;
   out.endpoint_id = detail::get_u16(f.data, 1);
   out.value = sdo_value(f);
+  out.value_bytes = static_cast<std::uint8_t>(f.dlc - 4);
   return DecodeStatus::kOk;
 }
 

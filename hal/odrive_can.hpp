@@ -93,6 +93,9 @@ struct TxSdo {  // 0x05 ODrive -> host: the value of the endpoint asked for
   static constexpr std::uint8_t kDlc = 8, kMinDlc = 5;
   std::uint16_t endpoint_id = 0;
   SdoValue value{};
+  // How many value bytes the frame carries (DLC - 4, 1..4); the rest read
+  // as zero. A value wider than this came in a short frame (odrive_sdo.hpp).
+  std::uint8_t value_bytes = 4;
   friend constexpr bool operator==(const TxSdo&, const TxSdo&) = default;
 };
 
@@ -371,11 +374,13 @@ template <class M>
   return f;
 }
 
+// DLC 4 + value_bytes; value_bytes outside 1..4: an error frame.
 [[nodiscard]] constexpr CanFrame encode(std::uint8_t node, const TxSdo& m) noexcept {
-  CanFrame f = detail::data_frame(node, TxSdo::kCmd, TxSdo::kDlc);
+  if (m.value_bytes < 1 || m.value_bytes > 4) return detail::invalid_frame();
+  CanFrame f = detail::data_frame(node, TxSdo::kCmd, static_cast<std::uint8_t>(4 + m.value_bytes));
   if (f.is_error) return f;
   detail::put_u16(f.data, 1, m.endpoint_id);  // bytes 0 and 3 reserved
-  for (std::size_t i = 0; i < 4; ++i) f.data[4 + i] = m.value[i];
+  for (std::size_t i = 0; i < m.value_bytes; ++i) f.data[4 + i] = m.value[i];
   return f;
 }
 

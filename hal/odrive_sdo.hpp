@@ -48,6 +48,21 @@ enum class SdoType : std::uint8_t { kBool, kUint8, kInt8, kUint16, kInt16, kUint
   return "unknown";
 }
 
+// The bytes a value of type t takes in an SDO (its natural size).
+[[nodiscard]] constexpr std::uint8_t sdo_type_bytes(SdoType t) noexcept {
+  switch (t) {
+    case SdoType::kBool:
+    case SdoType::kUint8:
+    case SdoType::kInt8: return 1;
+    case SdoType::kUint16:
+    case SdoType::kInt16: return 2;
+    case SdoType::kUint32:
+    case SdoType::kInt32:
+    case SdoType::kFloat: return 4;
+  }
+  return 4;
+}
+
 namespace detail {
 
 [[nodiscard]] constexpr SdoValue sdo_bytes(std::uint32_t v) noexcept {

@@ -1,9 +1,19 @@
 #include "hal/winch_drive.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <variant>
 
 namespace cdpr {
+namespace {
+
+template <class M>
+void keep(std::array<M, DriveAnswers::kCapacity>& kept, std::uint32_t& count, const M& m) noexcept {
+  if (count < DriveAnswers::kCapacity) kept[count] = m;
+  if (count < UINT32_MAX) ++count;
+}
+
+}  // namespace
 
 bool WinchDrive::handle(std::size_t bus, const odrive::Decoded& d, std::int64_t rx_ns) noexcept {
   if (bus != bus_ || d.status == odrive::DecodeStatus::kNotOurs || d.node != node_id_) return false;
@@ -30,6 +40,15 @@ bool WinchDrive::handle(std::size_t bus, const odrive::Decoded& d, std::int64_t 
     ++status_.frames_used;
   } else if (const auto* err = std::get_if<odrive::ErrorStatus>(&d.msg)) {
     status_.axis_error = err->active_errors;
+    ++status_.frames_used;
+  } else if (const auto* v = std::get_if<odrive::Version>(&d.msg)) {
+    keep(answers_.versions, answers_.version_count, *v);
+    ++status_.frames_used;
+  } else if (const auto* t = std::get_if<odrive::TxSdo>(&d.msg)) {
+    keep(answers_.sdo, answers_.sdo_count, *t);
+    ++status_.frames_used;
+  } else if (const auto* a = std::get_if<odrive::Address>(&d.msg)) {
+    keep(answers_.addresses, answers_.address_count, *a);
     ++status_.frames_used;
   } else {
     // Our own command ids echoed by another host, or answers we did not ask

@@ -7,10 +7,12 @@
 // It speaks the drive's units (motor turns, turns/s, Nm) and knows no winch
 // geometry: turning turns into cable length and tension into torque is the
 // firmware's (control/winch_units.hpp, shared with the cycle and the plants).
+// Answers to the BOOT check's requests are kept for it (DriveAnswers).
 // Frames that are malformed, non-finite or for another node are counted and
 // never used. No heap, no exceptions.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 
@@ -18,6 +20,19 @@
 #include "hal/odrive_can.hpp"
 
 namespace cdpr {
+
+// The drive's answers to the firmware's requests at BOOT (Get_Version,
+// SDO reads, Address), kept until taken (firmware/drive_check.hpp). A count
+// goes on past the capacity (two drives answering for one node id send
+// twice the answers), only the first answers are kept.
+struct DriveAnswers {
+  static constexpr std::size_t kCapacity = 4;
+  std::array<odrive::Version, kCapacity> versions{};
+  std::array<odrive::TxSdo, kCapacity> sdo{};
+  std::array<odrive::Address, kCapacity> addresses{};
+  std::uint32_t version_count = 0, sdo_count = 0, address_count = 0;
+  [[nodiscard]] std::size_t sdo_kept() const noexcept { return sdo_count < kCapacity ? sdo_count : kCapacity; }
+};
 
 struct DriveStatus {
   bool heartbeat_seen = false;
@@ -39,6 +54,13 @@ class WinchDrive {
   [[nodiscard]] std::uint8_t node_id() const noexcept { return node_id_; }
   [[nodiscard]] std::size_t bus() const noexcept { return bus_; }
   [[nodiscard]] const DriveStatus& status() const noexcept { return status_; }
+  // The answers received since the last take, and none kept.
+  [[nodiscard]] DriveAnswers take_answers() noexcept {
+    const DriveAnswers a = answers_;
+    answers_ = DriveAnswers{};
+    return a;
+  }
+  [[nodiscard]] const DriveAnswers& answers() const noexcept { return answers_; }
 
   // Offer a decoded frame received on `bus` at rx_ns. Returns true if it was
   // addressed to this drive (whether used or rejected).
@@ -56,6 +78,12 @@ class WinchDrive {
   }
 
   // Frames to send.
+  [[nodiscard]] CanFrame version_request_frame() const noexcept {
+    return odrive::encode(node_id_, odrive::Request{odrive::Cmd::kGetVersion});
+  }
+  [[nodiscard]] CanFrame sdo_read_frame(std::uint16_t endpoint_id) const noexcept {
+    return odrive::encode(node_id_, odrive::RxSdo{odrive::SdoOpcode::kRead, endpoint_id, {}});
+  }
   [[nodiscard]] CanFrame clear_errors_frame() const noexcept { return odrive::encode(node_id_, odrive::ClearErrors{}); }
   [[nodiscard]] CanFrame torque_mode_frame() const noexcept { return mode_frame(odrive::ControlMode::kTorqueControl); }
   // Set_Controller_Mode(mode, passthrough).
@@ -90,6 +118,7 @@ class WinchDrive {
   std::uint8_t node_id_;
   std::size_t bus_;
   DriveStatus status_{};
+  DriveAnswers answers_{};
 };
 
 }  // namespace cdpr

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -32,9 +33,14 @@ struct RigConfig {
   CanConfig can{};
   SafetyConfig safety{};
   EstimatorConfig estimator{};
+  // can.endpoints_file, loaded (loader/flat_endpoints.hpp); nothing when
+  // the rig file names none.
+  std::optional<odrive::DriveEndpoints> drive_endpoints{};
 
   // What the firmware is told (everything but the simulation's own part).
-  [[nodiscard]] FirmwareConfig firmware() const { return FirmwareConfig{model, gains, can, safety, estimator}; }
+  [[nodiscard]] FirmwareConfig firmware() const {
+    return FirmwareConfig{model, gains, can, safety, estimator, drive_endpoints};
+  }
 };
 
 // The landing pose in effect: safety.landing_m, or below home on the floor.

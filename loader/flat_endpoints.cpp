@@ -7,18 +7,16 @@
 #include <string_view>
 
 #include "loader/config.hpp"
+#include "loader/sections.hpp"
 #include "loader/yaml_reader.hpp"
 
 namespace cdpr {
-namespace {
 
-using odrive::DriveEndpoints;
-using odrive::DriveFunction;
-using odrive::DriveSetting;
+namespace yaml {
 
 // "a.b.c" with each part a number 0..255; for fw_version a "-N" suffix
 // (ODrive's packaging revision) is dropped, as ODrive's own tools do.
-std::array<std::uint8_t, 3> version_triple(const yaml::Reader& r, const YAML::Node& n, const std::string& path,
+std::array<std::uint8_t, 3> version_triple(const Reader& r, const YAML::Node& n, const std::string& path,
                                            bool allow_suffix) {
   const std::string text = r.text(n, path);
   std::string_view v = text;
@@ -38,6 +36,14 @@ std::array<std::uint8_t, 3> version_triple(const yaml::Reader& r, const YAML::No
   if (!v.empty()) r.fail(path, "must be major.minor.revision (three numbers)", text);
   return out;
 }
+
+}  // namespace yaml
+
+namespace {
+
+using odrive::DriveEndpoints;
+using odrive::DriveFunction;
+using odrive::DriveSetting;
 
 // endpoints.<path>: a map with an id (0..65535) and a type name.
 struct Entry {
@@ -62,8 +68,8 @@ void read_endpoints_file(const yaml::Reader& r, const YAML::Node& root, DriveEnd
     r.fail("(top level)", "must be a JSON object with fw_version, hw_version and endpoints", yaml::describe(root));
   for (const char* key : {"fw_version", "hw_version", "endpoints"})
     if (!root[key]) r.fail(key, "missing", "no such key");
-  out.fw = version_triple(r, root["fw_version"], "fw_version", true);
-  out.hw = version_triple(r, root["hw_version"], "hw_version", false);
+  out.fw = yaml::version_triple(r, root["fw_version"], "fw_version", true);
+  out.hw = yaml::version_triple(r, root["hw_version"], "hw_version", false);
   const YAML::Node endpoints = root["endpoints"];
   if (!endpoints.IsMap()) r.fail("endpoints", "must be an object of endpoint paths", yaml::describe(endpoints));
   for (std::size_t i = 0; i < odrive::kDriveSettingCount; ++i) {

@@ -75,8 +75,13 @@ void read_can_drives(Reader& r, const YAML::Node& n, const std::string& path, Ca
               if (k == c.buses.size()) r.fail(p, "names no bus in can.buses (" + bus_names(c.buses) + ")", name);
               d.bus = k;
             },
-            true}});
+            true},
+           {"serial_number",
+            [&](const YAML::Node& v, const std::string& p) { d.serial_number = read_serial_number(r, v, p); }}});
     for (std::size_t j = 0; j < i; ++j) {
+      if (d.serial_number != 0 && out[j].serial_number == d.serial_number)
+        r.fail(join(dp, "serial_number"), "serial number already given to " + index(path, j) + " (one drive per cable)",
+               n[i]["serial_number"].Scalar());
       if (out[j].bus == d.bus && out[j].node_id == d.node_id) {
         r.fail(join(dp, "node_id"),
                "node id already used by " + index(path, j) + " on bus " + c.buses[d.bus].name +
@@ -111,9 +116,14 @@ void check_can(const Reader& r, const CanConfig& c) {
 
 }  // namespace
 
-void read_can(Reader& r, const YAML::Node& n, const std::string& path, CanConfig& c) {
+void read_can(Reader& r, const YAML::Node& n, const std::string& path, CanConfig& c, std::string& endpoints_file) {
   r.map(n, path,
         {{"buses", [&](const YAML::Node& v, const std::string& p) { read_can_buses(r, v, p, c.buses); }},
+         {"endpoints_file",
+          [&](const YAML::Node& v, const std::string& p) {
+            endpoints_file = r.text(v, p);
+            if (endpoints_file.empty()) r.fail(p, "must name a flat_endpoints.json file", "an empty string");
+          }},
          {"drives", [&](const YAML::Node& v, const std::string& p) { read_can_drives(r, v, p, c); }},
          {"heartbeat_period_s", r.num(c.heartbeat_period_s, gt(0))},
          {"heartbeat_timeout_s", r.num(c.heartbeat_timeout_s, gt(0))},

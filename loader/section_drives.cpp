@@ -38,7 +38,8 @@ void read_drives(Reader& r, const YAML::Node& n, const std::string& path, DriveS
          {"torque_constant_Nm_per_A", r.num(d.torque_constant_Nm_per_A, in_oc(0, 100))},
          {"torque_lim_Nm", r.num(d.torque_lim_Nm, gt(0))},
          {"input_vel_scale_rev_per_s_per_lsb", r.num(d.input_vel_scale_rev_per_s_per_lsb, in_oc(0, 1e3))},
-         {"input_torque_scale_Nm_per_lsb", r.num(d.input_torque_scale_Nm_per_lsb, in_oc(0, 1e3))}});
+         {"input_torque_scale_Nm_per_lsb", r.num(d.input_torque_scale_Nm_per_lsb, in_oc(0, 1e3))},
+         {"encoder_bandwidth_rad_s", r.num(d.encoder_bandwidth_rad_s, in_oc(0, 1e6))}});
 }
 
 // The drives must give what the rig asks of them: the torque of the

@@ -1,6 +1,7 @@
 // sim: (-> SimParams), safety: (-> SafetyConfig) and estimator: (-> EstimatorConfig).
 #include <algorithm>
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -11,6 +12,58 @@
 #include "loader/sections.hpp"
 
 namespace cdpr::yaml {
+
+namespace {
+
+// A serial number as odrivetool prints it: hex, 1..12 digits (48 bits).
+std::uint64_t serial_number(const Reader& r, const YAML::Node& v, const std::string& p) {
+  const std::string text = r.text(v, p);
+  std::uint64_t out = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), out, 16);
+  if (text.empty() || text.size() > 12 || ec != std::errc() || end != text.data() + text.size() || out == 0)
+    r.fail(p, "must be the drive's serial number in hex, as odrivetool prints it (1..12 digits, not 0)", text);
+  return out;
+}
+
+odrive::DriveSetting drive_setting(const Reader& r, const YAML::Node& v, const std::string& p) {
+  const std::string name = r.text(v, p);
+  for (std::size_t i = 0; i < odrive::kDriveSettingCount; ++i)
+    if (odrive::endpoint_path(static_cast<odrive::DriveSetting>(i)) == name)
+      return static_cast<odrive::DriveSetting>(i);
+  r.fail(p, "must be the 0.6 endpoint path of a setting the firmware checks (docs/drives.md)", name);
+}
+
+void read_sim_drives(Reader& r, const YAML::Node& n, const std::string& path, SimDrives& d) {
+  r.map(n, path,
+        {{"firmware", [&](const YAML::Node& v, const std::string& p) { d.firmware = version_triple(r, v, p, false); }},
+         {"hardware", [&](const YAML::Node& v, const std::string& p) { d.hardware = version_triple(r, v, p, false); }},
+         {"serial_numbers",
+          [&](const YAML::Node& v, const std::string& p) {
+            if (!v.IsSequence() || v.size() != kNumCables)
+              r.fail(p, "expected a sequence of 4 serial numbers (A1..A4)", describe(v));
+            for (std::size_t i = 0; i < kNumCables; ++i) d.serial_numbers[i] = serial_number(r, v[i], index(p, i));
+          }},
+         {"settings", [&](const YAML::Node& v, const std::string& p) {
+            if (!v.IsSequence()) r.fail(p, "expected a sequence of {drive, endpoint, value}", describe(v));
+            for (std::size_t i = 0; i < v.size(); ++i) {
+              SimDriveSetting s;
+              int drive = 0;
+              r.map(v[i], index(p, i),
+                    {{"drive", r.integer_into(drive, in_cc(0, kNumCables - 1)), true},
+                     {"endpoint",
+                      [&](const YAML::Node& e, const std::string& ep) { s.setting = drive_setting(r, e, ep); }, true},
+                     {"value", r.num(s.value, any()), true}});
+              s.drive = static_cast<std::size_t>(drive);
+              d.settings.push_back(s);
+            }
+          }}});
+}
+
+}  // namespace
+
+std::uint64_t read_serial_number(const Reader& r, const YAML::Node& v, const std::string& p) {
+  return serial_number(r, v, p);
+}
 
 void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams& s) {
   r.map(n, path,
@@ -26,6 +79,7 @@ void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams
               r.fail(p, "must be midpoint or rk4", name);
           }},
          {"floor_z_m", r.num(s.floor_z_m, any())},
+         {"drives", [&](const YAML::Node& v, const std::string& p) { read_sim_drives(r, v, p, s.drives); }},
          {"model_error",
           [&](const YAML::Node& v, const std::string& p) {
             r.map(v, p,

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <string>
 
 #include "loader/config.hpp"
@@ -19,10 +20,16 @@ void read_pulleys(const Reader& r, const YAML::Node& n, const std::string& path,
 void read_rig(Reader& r, const YAML::Node& n, const std::string& path, RigModel& m);
 void read_controllers(Reader& r, const YAML::Node& n, const std::string& path, ControllerGains& g);
 void read_sim(Reader& r, const YAML::Node& n, const std::string& path, SimParams& s);
-void read_can(Reader& r, const YAML::Node& n, const std::string& path, CanConfig& c);
+// can:, with its endpoints_file (the path as written, "" when absent).
+void read_can(Reader& r, const YAML::Node& n, const std::string& path, CanConfig& c, std::string& endpoints_file);
 void read_safety(Reader& r, const YAML::Node& n, const std::string& path, SafetyConfig& s);
 void read_estimator(Reader& r, const YAML::Node& n, const std::string& path, EstimatorConfig& e);
 void read_drives(Reader& r, const YAML::Node& n, const std::string& path, DriveSettings& d);
+// A drive serial number in hex (can.drives[i].serial_number, sim.drives).
+[[nodiscard]] std::uint64_t read_serial_number(const Reader& r, const YAML::Node& v, const std::string& p);
+// "a.b.c", each part 0..255 (fw_version allows ODrive's "-N" suffix).
+[[nodiscard]] std::array<std::uint8_t, 3> version_triple(const Reader& r, const YAML::Node& n, const std::string& path,
+                                                         bool allow_suffix);
 // After every section: the landing pose inside the workspace.
 void check_safety(const Reader& r, const RigConfig& c);
 // After every section: the drives' limits against the rig's.

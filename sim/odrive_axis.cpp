@@ -2,7 +2,10 @@
 // Hot path: no allocation, no exceptions.
 #include "sim/odrive_axis.hpp"
 
+#include "hal/odrive_sdo.hpp"
+
 #include <numbers>
+#include <optional>
 #include <variant>
 
 namespace cdpr {
@@ -26,6 +29,8 @@ constexpr std::uint8_t result(ProcedureResult r) noexcept { return static_cast<s
     case Cmd::kGetEncoderEstimates: return 1;
     case Cmd::kGetBusVoltageCurrent: return 2;
     case Cmd::kGetTorques: return 3;
+    case Cmd::kGetVersion: return 4;
+    case Cmd::kAddress: return 5;
     default: return -1;
   }
 }
@@ -90,6 +95,66 @@ void OdriveAxis::start_reboot(std::int64_t now_ns) noexcept {
   st_.velocity_limit_rev_per_s = 0.0;
   st_.current_limit_A = 0.0;
   pending_ = {};
+  sdo_answer_count_ = 0;
+  identity_.values = saved_values_;  // what was saved, not what was written since
+}
+
+void OdriveAxis::queue_sdo_answer(std::uint16_t endpoint_id, double value, odrive::SdoType type) noexcept {
+  if (sdo_answer_count_ == sdo_answers_.size()) return;  // more reads in one step than a drive queues: dropped
+  odrive::TxSdo t;
+  t.endpoint_id = endpoint_id;
+  if (!odrive::sdo_encode(type, value, t.value)) return;
+  sdo_answers_[sdo_answer_count_++] = t;
+}
+
+void OdriveAxis::call(std::size_t function, std::int64_t now_ns) noexcept {
+  switch (static_cast<odrive::DriveFunction>(function)) {
+    case odrive::DriveFunction::kSaveConfiguration:
+      saved_values_ = identity_.values;
+      start_reboot(now_ns);
+      return;
+    case odrive::DriveFunction::kReboot: start_reboot(now_ns); return;
+    case odrive::DriveFunction::kClearErrors: st_.active_errors = 0; return;
+  }
+}
+
+void OdriveAxis::sdo(const odrive::RxSdo& m, std::int64_t now_ns) noexcept {
+  AxisCounters& c = st_.counters;
+  for (std::size_t i = 0; i < odrive::kDriveSettingCount; ++i) {
+    const odrive::EndpointRef& ep = identity_.settings[i];
+    if (ep.id != m.endpoint_id) continue;
+    if (m.opcode == odrive::SdoOpcode::kRead) {
+      ++c.sdo_reads;
+      const bool live_mode = i == static_cast<std::size_t>(odrive::DriveSetting::kControlMode) ||
+                             i == static_cast<std::size_t>(odrive::DriveSetting::kInputMode);
+      const double v = !live_mode ? identity_.values[i]
+                       : i == static_cast<std::size_t>(odrive::DriveSetting::kControlMode)
+                           ? static_cast<double>(st_.control_mode)
+                           : static_cast<double>(st_.input_mode);
+      queue_sdo_answer(ep.id, v, ep.type);
+      return;
+    }
+    const std::optional<double> v = odrive::sdo_decode(ep.type, m.value);
+    if (!v) {
+      ++c.sdo_bad_value;
+      return;
+    }
+    ++c.sdo_writes;
+    identity_.values[i] = *v;
+    if (identity_.version.fw_major > 0 || identity_.version.fw_minor > 6 ||
+        (identity_.version.fw_minor == 6 && identity_.version.fw_revision >= 11))
+      queue_sdo_answer(ep.id, *v, ep.type);
+    return;
+  }
+  if (m.opcode == odrive::SdoOpcode::kWrite) {
+    for (std::size_t f = 0; f < odrive::kDriveFunctionCount; ++f) {
+      if (identity_.functions[f] != m.endpoint_id) continue;
+      ++c.sdo_calls;
+      call(f, now_ns);
+      return;
+    }
+  }
+  ++c.sdo_unknown;
 }
 
 void OdriveAxis::handle(const odrive::Decoded& d, std::int64_t now_ns, double rx_s) noexcept {
@@ -172,9 +237,19 @@ bool OdriveAxis::apply(const odrive::Decoded& d, std::int64_t now_ns) noexcept {
   } else if (const auto* m = std::get_if<odrive::Reboot>(&d.msg)) {
     if (m->action == odrive::RebootAction::kEnterDfuMode) return false;
     start_reboot(now_ns);
+  } else if (const auto* m = std::get_if<odrive::RxSdo>(&d.msg)) {
+    if (!has_identity_) {
+      ++c.no_identity;
+      return false;
+    }
+    sdo(*m, now_ns);
   } else if (const auto* m = std::get_if<odrive::Request>(&d.msg)) {
     const int slot = request_slot(m->what);
     if (slot < 0) return false;
+    if (slot >= 4 && !has_identity_) {
+      ++c.no_identity;
+      return false;
+    }
     auto& n = pending_[static_cast<std::size_t>(slot)];
     if (n < kMaxAnswersPerStep) ++n;
   } else {
@@ -211,9 +286,11 @@ CanFrame OdriveAxis::answer(std::size_t slot, double turns_per_s) const noexcept
       return odrive::encode(
           node, odrive::BusVoltageCurrent{static_cast<float>(kBusVoltage_V), static_cast<float>(current_A)});
     }
-    default:
+    case 3:
       return odrive::encode(
           node, odrive::Torques{static_cast<float>(st_.torque_setpoint_Nm), static_cast<float>(st_.torque_applied_Nm)});
+    case 4: return odrive::encode(node, identity_.version);
+    default: return odrive::encode(node, odrive::Address{node, identity_.serial_number, 0});
   }
 }
 
@@ -227,12 +304,28 @@ std::size_t OdriveAxis::frames_due(std::int64_t now_ns, bool encoder_due, double
     if (next_heartbeat_ns_ <= now_ns) next_heartbeat_ns_ = now_ns + heartbeat_period_ns_;
   }
   if (encoder_due) out[n++] = odrive::encode(st_.node_id, odrive::EncoderEstimates{pos_rev_, vel_rev_per_s_});
+  if (sdo_fault_ == SdoFault::kUnsolicited && !unsolicited_sent_) {
+    unsolicited_sent_ = true;
+    out[n++] = odrive::encode(st_.node_id, odrive::TxSdo{1, {}, 4});
+  }
+  const std::size_t copies = sdo_fault_ == SdoFault::kDuplicateNode ? 2 : 1;
   for (std::size_t slot = 0; slot < pending_.size(); ++slot) {
     for (; pending_[slot] > 0; --pending_[slot]) {
-      out[n++] = answer(slot, turns_per_s);
+      if (slot >= 4 && sdo_fault_ == SdoFault::kSilent) continue;
+      const CanFrame f = answer(slot, turns_per_s);
+      for (std::size_t k = 0; k < (slot >= 4 ? copies : 1); ++k) out[n++] = f;
       ++st_.counters.rtr_answered;
     }
   }
+  for (std::size_t k = 0; k < sdo_answer_count_; ++k) {
+    if (sdo_fault_ == SdoFault::kSilent) break;
+    odrive::TxSdo t = sdo_answers_[k];
+    if (sdo_fault_ == SdoFault::kWrongEndpoint) ++t.endpoint_id;
+    if (sdo_fault_ == SdoFault::kShortFrame) t.value_bytes = 1;
+    const CanFrame f = odrive::encode(st_.node_id, t);
+    for (std::size_t c = 0; c < copies; ++c) out[n++] = f;
+  }
+  sdo_answer_count_ = 0;
   return n;
 }
 

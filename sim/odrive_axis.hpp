@@ -43,6 +43,22 @@
 //         values; the node sends nothing and ignores every frame for
 //         kRebootTime_s, then sends a Heartbeat at once and resumes. Action
 //         enter_dfu_mode: unsupported, counted, ignored.
+//   Identity (set_identity; none: the three below go unanswered, counted):
+//   RTR Get_Version: answered with the identity's versions.
+//   RTR Address (at the broadcast node 0x3F, routed by the rig to every axis
+//         of the bus): answered with the node id and the serial number.
+//   RxSdo read of a known endpoint: TxSdo with its value (DLC 8); of an
+//         unknown one: no answer (counted in sdo_unknown).
+//   RxSdo write of a setting: the live value := it (a value its type cannot
+//         hold is ignored, counted); answered with a TxSdo of the new value
+//         from firmware 0.6.11 on (ODrive's can_restore_config.py: writes
+//         are confirmed from 0.6.11), silently before. A write to a
+//         function's id calls it: save_configuration stores the live
+//         values and reboots (0.6: the drive reboots to apply it), reboot
+//         reboots (the live values back to the stored ones), clear_errors
+//         clears the active errors. A node id or message rate written is
+//         reported as written; the rig keeps the rig file's (the emulation
+//         never moves a drive to another node id or rate).
 //   RTR Get_Error / Get_Encoder_Estimates / Get_Bus_Voltage_Current /
 //         Get_Torques: answered in (d) of the same step (up to 4 answers per
 //         message, node and step). Bus voltage kBusVoltage_V; bus current =
@@ -68,10 +84,33 @@
 #include <span>
 
 #include "hal/can_frame.hpp"
+#include "hal/drive_endpoints.hpp"
 #include "hal/odrive_can.hpp"
 #include "sim/odrive_controller.hpp"
 
 namespace cdpr {
+
+// What an emulated drive says about itself: its versions, its serial
+// number, and the endpoint ids, types and values of the settings and
+// functions the firmware uses (app/emulated_drives.hpp builds it from the
+// rig file).
+struct DriveIdentity {
+  odrive::Version version{};
+  std::uint64_t serial_number = 0;
+  std::array<odrive::EndpointRef, odrive::kDriveSettingCount> settings{};
+  std::array<double, odrive::kDriveSettingCount> values{};
+  std::array<std::uint16_t, odrive::kDriveFunctionCount> functions{};
+};
+
+// Injected misbehaviour of the SDO path (RigFaults::sdo_fault).
+enum class SdoFault : std::uint8_t {
+  kNone = 0,
+  kSilent = 1,         // no answer to Get_Version, RxSdo or Address (heartbeats go on)
+  kWrongEndpoint = 2,  // every TxSdo names the endpoint after the one asked
+  kShortFrame = 3,     // every TxSdo carries one value byte (DLC 5)
+  kUnsolicited = 4,    // one TxSdo nobody asked for (endpoint 1), at the first step
+  kDuplicateNode = 5,  // every answer twice, as two drives on one node id send
+};
 
 struct AxisCounters {
   std::uint64_t frames_accepted = 0;      // decoded and applied
@@ -81,10 +120,14 @@ struct AxisCounters {
   std::uint64_t refused_closed_loop = 0;  // CLOSED_LOOP_CONTROL requests refused
   std::uint64_t unsupported = 0;          // other states, DFU, host-bound messages
   std::uint64_t rtr_answered = 0;         // answers generated
-  std::uint64_t tx_frames = 0;            // accepted by the bus (kQueued)
-  std::uint64_t tx_failed = 0;            // refused by the bus (queue full, bus-off, error)
-  std::uint64_t tx_lost_fault = 0;        // lost to frame_drop_rate or a full delay line
-  std::uint64_t tx_suppressed = 0;        // not sent: silent node or bus-off fault
+  std::uint64_t sdo_reads = 0, sdo_writes = 0, sdo_calls = 0;
+  std::uint64_t sdo_unknown = 0;    // RxSdo of an endpoint id the drive does not have: unanswered
+  std::uint64_t sdo_bad_value = 0;  // RxSdo write of a value its type cannot hold: ignored
+  std::uint64_t no_identity = 0;    // Get_Version / Address / RxSdo without an identity: unanswered
+  std::uint64_t tx_frames = 0;      // accepted by the bus (kQueued)
+  std::uint64_t tx_failed = 0;      // refused by the bus (queue full, bus-off, error)
+  std::uint64_t tx_lost_fault = 0;  // lost to frame_drop_rate or a full delay line
+  std::uint64_t tx_suppressed = 0;  // not sent: silent node or bus-off fault
   // Of frames_accepted, the commands by kind (which drive mode the host ran).
   std::uint64_t set_input_torque = 0, set_input_vel = 0, set_input_pos = 0, set_controller_mode = 0;
 };
@@ -117,9 +160,11 @@ class OdriveAxis {
   static constexpr double kRebootTime_s = 0.5;
   static constexpr std::size_t kMaxAnswersPerStep = 4;  // per message type, node and step
   static constexpr std::size_t kRequestSlots =
-      4;  // Get_Error, Get_Encoder_Estimates, Get_Bus_Voltage_Current, Get_Torques
-  // A heartbeat, an estimate and every answer.
-  static constexpr std::size_t kMaxFramesPerStep = 2 + kRequestSlots * kMaxAnswersPerStep;
+      6;  // Get_Error, Get_Encoder_Estimates, Get_Bus_Voltage_Current, Get_Torques, Get_Version, Address
+  static constexpr std::size_t kMaxSdoAnswersPerStep = 4;
+  // A heartbeat, an estimate, an unsolicited TxSdo and every answer (twice
+  // under SdoFault::kDuplicateNode).
+  static constexpr std::size_t kMaxFramesPerStep = 3 + 2 * (kRequestSlots * kMaxAnswersPerStep + kMaxSdoAnswersPerStep);
 
   // Start-up: the axis' node on its bus, its heartbeat phase and period, and
   // the reboot time in the buses' clock.
@@ -131,6 +176,15 @@ class OdriveAxis {
     loops_emulated_ = true;
     scale_ = scale;
   }
+  // Start-up: who the drive is (Get_Version, Address, SDO). Without one the
+  // axis answers none of them.
+  void set_identity(const DriveIdentity& identity) noexcept {
+    identity_ = identity;
+    has_identity_ = true;
+    saved_values_ = identity.values;
+  }
+  [[nodiscard]] const DriveIdentity& identity() const noexcept { return identity_; }
+  void set_sdo_fault(SdoFault f) noexcept { sdo_fault_ = f; }
   // The drive's live position estimate (its PLL), for the mode changes.
   void set_live_estimate(double pos_rev) noexcept { live_pos_rev_ = pos_rev; }
   // What the host has set: the controller's inputs and mode.
@@ -180,6 +234,9 @@ class OdriveAxis {
   void set_control_mode(odrive::ControlMode mode) noexcept;
   void setpoint_received(std::int64_t now_ns) noexcept;
   [[nodiscard]] CanFrame answer(std::size_t slot, double turns_per_s) const noexcept;
+  void sdo(const odrive::RxSdo& m, std::int64_t now_ns) noexcept;
+  void call(std::size_t function, std::int64_t now_ns) noexcept;
+  void queue_sdo_answer(std::uint16_t endpoint_id, double value, odrive::SdoType type) noexcept;
 
   AxisStatus st_{};
   std::int64_t heartbeat_period_ns_ = 1;
@@ -194,6 +251,13 @@ class OdriveAxis {
   bool silent_ = false;
   bool loops_emulated_ = false;
   odrive::FeedForwardScale scale_{};
+  DriveIdentity identity_{};
+  bool has_identity_ = false;
+  std::array<double, odrive::kDriveSettingCount> saved_values_{};  // save_configuration's
+  SdoFault sdo_fault_ = SdoFault::kNone;
+  bool unsolicited_sent_ = false;
+  std::array<odrive::TxSdo, kMaxSdoAnswersPerStep> sdo_answers_{};
+  std::size_t sdo_answer_count_ = 0;
   OdriveControllerInput input_{};  // mode mirrors control_mode, torque_Nm torque_setpoint_Nm
   double live_pos_rev_ = 0.0;
 };

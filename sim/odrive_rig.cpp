@@ -70,6 +70,8 @@ const RigModel& checked(const RigModel& model, const CanConfig& can, std::span<C
   require(f.creep_rate_mps.allFinite() && (f.creep_rate_mps.array().abs() <= 1e-3).all(),
           "faults.creep_rate_mps must be finite, within +-1 mm/s");
   check_fault_axis(f.slip_axis, f.slip_at_s, "slip_axis");
+  check_fault_axis(f.sdo_fault_axis, 0.0, "sdo_fault_axis");
+  require(static_cast<int>(f.sdo_fault) <= static_cast<int>(SdoFault::kDuplicateNode), "faults.sdo_fault out of range");
   require(
       !f.obstacle.enabled || (std::isfinite(f.obstacle.z_m) && f.obstacle.normal.allFinite() &&
                               std::abs(f.obstacle.normal.norm() - 1.0) < 1e-9 && f.obstacle.stiffness_N_per_m > 0.0),
@@ -121,6 +123,7 @@ SimulatedRig::SimulatedRig(const RigModel& model, const CanConfig& can, const Si
   for (std::size_t i = 0; i < kNumCables; ++i) {
     axes_[i].configure(can.drives[i].node_id, can.drives[i].bus, static_cast<std::int64_t>(i) * stagger_ns,
                        heartbeat_period_ns_, reboot_ns_);
+    if (static_cast<int>(i) == faults.sdo_fault_axis) axes_[i].set_sdo_fault(faults.sdo_fault);
     if (drives_) {
       axes_[i].emulate_loops(odrive::FeedForwardScale{model.drives.input_vel_scale_rev_per_s_per_lsb,
                                                       model.drives.input_torque_scale_Nm_per_lsb});
@@ -141,6 +144,10 @@ SimulatedRig::SimulatedRig(const RigModel& model, const CanConfig& can, const Si
 }
 
 SimulatedRig::~SimulatedRig() = default;
+
+void SimulatedRig::set_drive_identities(const std::array<DriveIdentity, kNumCables>& identities) noexcept {
+  for (std::size_t i = 0; i < kNumCables; ++i) axes_[i].set_identity(identities[i]);
+}
 
 void SimulatedRig::set_tension_samples_per_step(int n) {
   require(n >= 1 && n <= 1'000'000, "tension samples per step must be in 1..1e6");
@@ -200,6 +207,17 @@ void SimulatedRig::handle(std::size_t bus, const CanFrame& f, std::int64_t now_n
   const odrive::Decoded d = odrive::decode_any(f);
   if (d.status == DecodeStatus::kNotOurs) {
     ++counters_.not_ours;
+    return;
+  }
+  if (d.node == odrive::kBroadcastNode && d.status == DecodeStatus::kOk) {
+    // A request at the broadcast node (Address): every axis of the bus.
+    bool any = false;
+    for (OdriveAxis& a : axes_) {
+      if (a.status().bus != bus) continue;
+      a.handle(d, now_ns, rig_time_s(now_ns));
+      any = true;
+    }
+    if (!any) ++counters_.other_nodes;
     return;
   }
   OdriveAxis* found = nullptr;

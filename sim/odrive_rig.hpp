@@ -112,6 +112,8 @@ struct RigFaults {
   double slip_at_s = 0.0;
   double slip_m = 0.02;     // |.| <= 1: by this much, at once (positive: paid out)
   FloorContact obstacle{};  // a plane the firmware does not know of (Plant::set_obstacle), off by default
+  int sdo_fault_axis = -1;  // 0..3, -1 = off: that drive's SDO path misbehaves (OdriveAxis SdoFault)
+  SdoFault sdo_fault = SdoFault::kNone;
   std::uint64_t seed = 0;
 };
 
@@ -162,6 +164,10 @@ class SimulatedRig {
   }
   [[nodiscard]] bool all_closed_loop() const noexcept;
   [[nodiscard]] bool held() const noexcept { return held_; }
+  // Start-up: who each drive is (Get_Version, Address, SDO;
+  // app/emulated_drives.hpp). Without it the drives answer none of them.
+  void set_drive_identities(const std::array<DriveIdentity, kNumCables>& identities) noexcept;
+  [[nodiscard]] const DriveIdentity& identity(std::size_t i) const noexcept { return axes_[i].identity(); }
   // Before the first step: start with the grab hanging on its cables rather
   // than resting on its support (emulation tests that arm with holding torques).
   void start_hanging() noexcept { on_support_ = false; }

@@ -4,8 +4,13 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <vector>
 
 #include "control/types.hpp"
+#include "hal/drive_endpoints.hpp"
 
 namespace cdpr {
 
@@ -37,11 +42,31 @@ struct SensorParams {
 // (WinchPlant::midpoint_resolves, else RK4), or always one RK4 step.
 enum class DriveTickMethod { kMidpoint, kRk4 };
 
+// The emulated ODrives' own identity and settings (config `sim.drives`):
+// what they answer to Get_Version, SDO reads and Address. By default they
+// are what the rig file expects (the endpoints file's versions, the rig
+// file's serial numbers, the settings the firmware checks for), so the
+// checks before arming pass; each entry here makes a drive report
+// otherwise, so every check can be failed on purpose.
+struct SimDriveSetting {
+  std::size_t drive = 0;  // cable order
+  odrive::DriveSetting setting{};
+  double value = 0.0;  // in the drive's unit, as flat_endpoints.json types it
+};
+
+struct SimDrives {
+  std::optional<std::array<std::uint8_t, 3>> firmware;     // major, minor, revision; default: the endpoints file's
+  std::optional<std::array<std::uint8_t, 3>> hardware;     // major, minor, variant; default: the endpoints file's
+  std::array<std::uint64_t, kNumCables> serial_numbers{};  // 0: can.drives' serial_number, else one made up per drive
+  std::vector<SimDriveSetting> settings;
+};
+
 struct SimParams {
   double substep_s = 5e-4;  // RK4 step of the winch plant (the ideal plant uses max(this, 1 ms))
   DriveTickMethod drive_tick_method = DriveTickMethod::kMidpoint;
   ModelError model_error{};
   SensorParams sensors{};
+  SimDrives drives{};
   // The floor of the simulated rig (SimulatedRig; `winchsim run`, the
   // paper's experiment, has none): contact height in W.
   double floor_z_m = 0.0;

@@ -30,7 +30,7 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from robustness_grid import run_runner  # noqa: E402
+from robustness_grid import read_rig, run_runner  # noqa: E402
 
 # rate -> (RMS per axis [mm], ripple [N], HF share): issue 11's targets.
 BOUNDS = {1000: (0.5, 0.1, 0.01), 500: (1.0, 0.1, 0.01), 250: (2.0, 0.15, 0.02)}
@@ -85,8 +85,7 @@ def main():
     ap.add_argument("--check-modes", default="velocity", help="modes whose rows must all pass with --check")
     args = ap.parse_args()
 
-    with open(args.config) as f:
-        rig_text = f.read()
+    rig_text = read_rig(args.config)
     modes = args.modes.split(",")
     laws = args.laws.split(",")
     rates = [int(r) for r in args.rates.split(",")]

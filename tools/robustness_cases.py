@@ -43,7 +43,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from drive_modes import BOUNDS  # noqa: E402
-from robustness_grid import run_runner, with_model_error  # noqa: E402
+from robustness_grid import read_rig, run_runner, with_model_error  # noqa: E402
 
 OUT_CM = 0.01 / math.sqrt(2.0)  # 1 cm along the x-y diagonal
 
@@ -126,8 +126,7 @@ def main():
     ap.add_argument("--work-dir", default=None)
     args = ap.parse_args()
 
-    with open(args.config) as f:
-        rig_text = f.read()
+    rig_text = read_rig(args.config)
     all_cases = cases(rig_text)
     wanted = [c for c in args.cases.split(",") if c]
     unknown = [c for c in wanted if c not in dict(all_cases)]

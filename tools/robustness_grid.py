@@ -70,6 +70,20 @@ def with_model_error(rig_text, keys):
     return "\n".join(lines) + "\n"
 
 
+def read_rig(path):
+    """The rig file's text, its relative file names (can.endpoints_file)
+    made absolute: the runs write the text to a rig file elsewhere."""
+    with open(path) as f:
+        text = f.read()
+    base = os.path.dirname(os.path.abspath(path))
+
+    def anchor(m):
+        value = m.group(2)
+        return m.group(1) + (value if os.path.isabs(value) else os.path.join(base, value))
+
+    return re.sub(r"^(\s+endpoints_file:\s*)(\S+)", anchor, text, flags=re.M)
+
+
 def run_runner(bin_dir, runner, rig_text, trajectory, controller, settle, rate=None, work_dir=None):
     """One closed-loop run of rig_text (written to a temporary rig file in
     work_dir, removed after): `winchsim run` (runner "winchsim") or the
@@ -139,8 +153,7 @@ def main():
     ap.add_argument("--work-dir", default=None, help="where the per-case rig files go (default: the system's tmp)")
     args = ap.parse_args()
 
-    with open(args.config) as f:
-        rig_text = f.read()
+    rig_text = read_rig(args.config)
     masses = [m for m in floats(args.masses) if args.runner == "winchsim" or m <= 0.0]
     cases = list(itertools.product(args.trajectory, masses, floats(args.stiffness)))
     with ThreadPoolExecutor(max(1, args.jobs)) as ex:

@@ -67,9 +67,10 @@ TEST(DriveSettingsCheck, TheRealisticRigAsksEachDriveForItsNodeRatesWatchdogLimi
   EXPECT_EQ(at(e, DriveSetting::kVelGain).value, 0.1667);
   EXPECT_TRUE(at(e, DriveSetting::kVelIntegratorGain).checked);
   EXPECT_EQ(at(e, DriveSetting::kVelIntegratorGain).value, 0.0);
-  // Position mode's settings, the persisted modes and the bandwidth are not asked.
+  EXPECT_EQ(at(e, DriveSetting::kEncoderBandwidth).value, 1000.0);  // the velocity loop runs on the PLL's estimate
+  // Position mode's settings and the persisted modes are not asked.
   for (DriveSetting s : {DriveSetting::kPosGain, DriveSetting::kInputVelScale, DriveSetting::kInputTorqueScale,
-                         DriveSetting::kControlMode, DriveSetting::kInputMode, DriveSetting::kEncoderBandwidth})
+                         DriveSetting::kControlMode, DriveSetting::kInputMode})
     EXPECT_FALSE(at(e, s).checked) << odrive::endpoint_path(s);
   EXPECT_THROW((void)expected_drive_settings(cfg.model.drives, cfg.can, 4), std::out_of_range);
 }
@@ -81,6 +82,7 @@ TEST(DriveSettingsCheck, TorqueModeAsksNoIntegratorAndPositionModeItsGainAndFeed
   EXPECT_TRUE(at(t, DriveSetting::kVelGain).checked);  // the torque-mode limiter's slope
   EXPECT_FALSE(at(t, DriveSetting::kVelIntegratorGain).checked);
   EXPECT_FALSE(at(t, DriveSetting::kPosGain).checked);
+  EXPECT_FALSE(at(t, DriveSetting::kEncoderBandwidth).checked);  // torque mode runs no loop on it
   cfg.model.drives.mode = DriveCommandMode::kPosition;
   cfg.can.watchdog_timeout_s = 0.0;
   const ExpectedDriveSettings p = expected_drive_settings(cfg.model.drives, cfg.can, 0);
@@ -89,6 +91,25 @@ TEST(DriveSettingsCheck, TorqueModeAsksNoIntegratorAndPositionModeItsGainAndFeed
   EXPECT_EQ(at(p, DriveSetting::kInputTorqueScale).value, 1000.0);
   EXPECT_EQ(at(p, DriveSetting::kEnableWatchdog).value, 0.0);
   EXPECT_FALSE(at(p, DriveSetting::kWatchdogTimeout).checked);  // off: its timeout does not matter
+}
+
+TEST(DriveSettingsCheck, EverySettingHasAValueToWriteAndTheCheckedOnesAreThoseValues) {
+  RigConfig cfg = load_rig_config(kSource / "config/realistic.yaml");
+  cfg.model.drives.vel_integrator_limit_Nm = 1e30;  // unbounded
+  const auto v = drive_setting_values(cfg.model.drives, cfg.can, 1);
+  EXPECT_EQ(v[static_cast<std::size_t>(DriveSetting::kNodeId)], 1.0);
+  EXPECT_EQ(v[static_cast<std::size_t>(DriveSetting::kPosGain)],
+            20.0);  // written, though velocity mode runs no pos loop
+  EXPECT_EQ(v[static_cast<std::size_t>(DriveSetting::kControlMode)], 3.0);  // POSITION_CONTROL, the ODrive default
+  EXPECT_EQ(v[static_cast<std::size_t>(DriveSetting::kInputMode)], 1.0);    // PASSTHROUGH
+  EXPECT_EQ(v[static_cast<std::size_t>(DriveSetting::kVelIntegratorLimit)], 3.4028234663852886e38);  // largest float
+  const ExpectedDriveSettings e = expected_drive_settings(cfg.model.drives, cfg.can, 1);
+  for (std::size_t i = 0; i < odrive::kDriveSettingCount; ++i) {
+    if (e[i].checked) {
+      EXPECT_EQ(e[i].value, v[i]) << odrive::endpoint_path(static_cast<DriveSetting>(i));
+    }
+  }
+  EXPECT_FALSE(at(e, DriveSetting::kVelIntegratorLimit).checked);
 }
 
 TEST(DriveSettingsCheck, FloatsAgreeWithinTheirRoundingIntegersAndBoolsOnlyExactly) {

@@ -7,6 +7,8 @@ set -uo pipefail
 winchctl=$1
 out=$2
 cd "$(dirname "$0")/../.."
+# A rig file copied elsewhere names its endpoints file by absolute path.
+anchor="s#^  endpoints_file: odrive/#  endpoints_file: $PWD/config/odrive/#"
 rm -rf "$out"
 mkdir -p "$out"
 fails=0
@@ -73,13 +75,13 @@ expect_refusal "paper-smooth on a rig whose speed limit it breaks" "trajectory r
   --config config/realistic.yaml --sim --scenario paper-smooth
 # The paper rig cannot stop at 15 m/s^2 along its sinusoid (docs/safety.md,
 # "The stops it would fly"): refused before any motion, naming the stop.
-sed 's/^  fault_stop_decel_mps2: .*/  fault_stop_decel_mps2: 15.0/' config/paper.yaml > "$out/hard_stop.yaml"
+sed -e 's/^  fault_stop_decel_mps2: .*/  fault_stop_decel_mps2: 15.0/' -e "$anchor" config/paper.yaml > "$out/hard_stop.yaml"
 expect_refusal "paper-smooth on the paper rig with 15 m/s^2 fault stops" \
   "not every stop from it can be flown: t = .* a fault stop along the path from here (15 m/s^2)" \
   --config "$out/hard_stop.yaml" --gains config/gains/tuned.yaml --sim --scenario paper-smooth
 check "the refused run never started (no final state, no frames sent)" \
   bash -c "! grep -q -e 'final state' -e 'frames sent' '$out/refusal.txt'"
-sed 's/^safety:$/safety:\n  stop_force_tolerance: 0.0/' config/paper.yaml > "$out/strict_stops.yaml"
+sed -e 's/^safety:$/safety:\n  stop_force_tolerance: 0.0/' -e "$anchor" config/paper.yaml > "$out/strict_stops.yaml"
 expect_refusal "paper-smooth with no tolerance for a stop's force shortfall" \
   "the closest reachable force misses it by .* > 0 N" \
   --config "$out/strict_stops.yaml" --gains config/gains/tuned.yaml --sim --scenario paper-smooth
@@ -102,7 +104,7 @@ cmp -s <(python3 tools/make_corner_trajectory.py --inset 0.05 --speed-fraction 0
 check "realistic_corners.csv is what tools/make_corner_trajectory.py writes" test $? -eq 0
 # A grab 20 % heavier than rig.mass_kg stays on its support: PRETENSION's
 # direction check refuses it (exit 1) and the report says what to check.
-sed 's/^    mass_fraction: 0.0$/    mass_fraction: 0.2/' config/realistic.yaml > "$out/heavy.yaml"
+sed -e 's/^    mass_fraction: 0.0$/    mass_fraction: 0.2/' -e "$anchor" config/realistic.yaml > "$out/heavy.yaml"
 check "heavy.yaml sets the plant 20 % heavier" grep -q '^    mass_fraction: 0.2$' "$out/heavy.yaml"
 "$winchctl" --config "$out/heavy.yaml" --sim --plant winch --trajectory config/trajectories/realistic_loop.csv \
   --metrics "$out/heavy.json" > "$out/heavy.txt" 2>&1

@@ -489,7 +489,7 @@ TEST(OdriveDecode, SdoShortFormsOfOdrivesToolsReadTheMissingValueBytesAsZero) {
   EXPECT_EQ(m, (RxSdo{SdoOpcode::kWrite, 17, {1, 0, 0, 0}}));
   TxSdo t;
   ASSERT_EQ(decode(frame(0x065, {0x00, 0x11, 0x00, 0x00, 0x01}), t), DecodeStatus::kOk);
-  EXPECT_EQ(t, (TxSdo{17, {1, 0, 0, 0}}));
+  EXPECT_EQ(t, (TxSdo{17, {1, 0, 0, 0}, 1}));  // one value byte came
 }
 
 TEST(OdriveDecode, TxSdoFromHandWrittenBytesIgnoresTheReservedBytes) {
@@ -497,6 +497,16 @@ TEST(OdriveDecode, TxSdoFromHandWrittenBytesIgnoresTheReservedBytes) {
   ASSERT_EQ(decode(frame(0x065, {0xAA, 0xEF, 0xBE, 0x55, 0x78, 0x56, 0x34, 0x12}), m), DecodeStatus::kOk);
   EXPECT_EQ(m, (TxSdo{0xBEEF, {0x78, 0x56, 0x34, 0x12}}));
   EXPECT_EQ(decode(frame(0x065, {0x00, 0xEF, 0xBE, 0x00}), m), DecodeStatus::kBadLength);
+}
+
+TEST(OdriveEncode, TxSdoWithFewerValueBytesIsAShortFrameOfThatLengthAndOthersAreRefused) {
+  expect_frame(encode(3, TxSdo{0x00E8, {0x0A, 0x55, 0x55, 0x55}, 1}), 0x065, {0x00, 0xE8, 0x00, 0x00, 0x0A});
+  expect_frame(encode(3, TxSdo{0x00E8, {0x0A, 0x0B, 0x55, 0x55}, 2}), 0x065, {0x00, 0xE8, 0x00, 0x00, 0x0A, 0x0B});
+  EXPECT_TRUE(encode(3, TxSdo{0x00E8, {}, 0}).is_error);
+  EXPECT_TRUE(encode(3, TxSdo{0x00E8, {}, 5}).is_error);
+  TxSdo m;
+  ASSERT_EQ(decode(encode(3, TxSdo{0x00E8, {0x0A, 0x0B, 0, 0}, 2}), m), DecodeStatus::kOk);
+  EXPECT_EQ(m, (TxSdo{0x00E8, {0x0A, 0x0B, 0, 0}, 2}));
 }
 
 TEST(OdriveDecode, AddressFromHandWrittenBytesAndANodeIdAbove63Refused) {

@@ -108,5 +108,16 @@ TEST(OdriveSdo, EveryTypeSurvivesAWriteFrameAndItsReadBack) {
 
 static_assert(sdo_type("float") == SdoType::kFloat);
 
+TEST(OdriveSdo, EachTypeTakesItsNaturalSizeInTheValueBytes) {
+  EXPECT_EQ(sdo_type_bytes(SdoType::kBool), 1);
+  EXPECT_EQ(sdo_type_bytes(SdoType::kUint8), 1);
+  EXPECT_EQ(sdo_type_bytes(SdoType::kInt8), 1);
+  EXPECT_EQ(sdo_type_bytes(SdoType::kUint16), 2);
+  EXPECT_EQ(sdo_type_bytes(SdoType::kInt16), 2);
+  EXPECT_EQ(sdo_type_bytes(SdoType::kUint32), 4);
+  EXPECT_EQ(sdo_type_bytes(SdoType::kInt32), 4);
+  EXPECT_EQ(sdo_type_bytes(SdoType::kFloat), 4);
+}
+
 }  // namespace
 }  // namespace cdpr::odrive

@@ -52,7 +52,10 @@ d = sys.argv[1]
 fw = list(csv.DictReader(open(f"{d}/fw.csv")))
 rp = list(csv.DictReader(open(f"{d}/replay.csv")))
 problems = []
-if not (len(fw) - 2 <= len(rp) <= len(fw)):
+# BOOT's drive check (SDO reads beside the estimates) can delay an estimate
+# by half a period, and the replay then evaluates the set without it: a few
+# rows more than periods.
+if not (len(fw) - 2 <= len(rp) <= len(fw) + 4):
     problems.append(f"{len(rp)} replay rows for {len(fw)} firmware periods")
 ts = [float(r["t_s"]) for r in rp]
 worst, n = 0.0, 0
