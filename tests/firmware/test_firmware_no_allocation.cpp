@@ -97,6 +97,21 @@ TEST(FirmwareLoop, AllocatesNothingFromBootToStoppedOnBothPlants) {
   }
 }
 
+TEST(FirmwareLoop, AllocatesNothingThroughBootsDriveCheckAndItsRefusal) {
+  // config/paper.yaml names its endpoints file: every run above reads the
+  // drives' versions and settings at BOOT in the counted window; here drive
+  // 1 answers for the wrong endpoint and the check refuses.
+  RigFaults f;
+  f.sdo_fault_axis = 1;
+  f.sdo_fault = SdoFault::kWrongEndpoint;
+  const LoopRun run = run_loop(PlantKind::kIdeal, f);
+  EXPECT_EQ(run.allocations, 0);
+  EXPECT_EQ(run.r.fault, FirmwareFault::kDriveCheck) << firmware_fault_name(run.r.fault);
+  EXPECT_TRUE(run.r.drives_checked);
+  EXPECT_TRUE(run.path.saw(FirmwareState::kBoot));
+  EXPECT_FALSE(run.path.uncounted_row);
+}
+
 TEST(FirmwareLoop, AllocatesNothingWhileTheTelemetryLogWritesEveryPeriod) {
   // The ring push in the loop and the writer thread's formatting both count
   // (the counter sees every thread).

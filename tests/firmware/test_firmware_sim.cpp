@@ -13,6 +13,7 @@
 #include "app/sim_run.hpp"
 #include "hal/odrive_can.hpp"
 #include "loader/config.hpp"
+#include "recording_bus.hpp"
 #include "rig_configs.hpp"
 
 namespace cdpr {
@@ -398,66 +399,19 @@ TEST(FirmwareSim, StopRequestWhileMovingFastFollowsThePathToRest) {
 
 // ------------------------------------------------ drive modes per state
 
-// Every frame the firmware sends, with the firmware state before the period
-// that sent it (the log sink closes each period).
-struct SentFrames {
-  std::vector<std::pair<FirmwareState, CanFrame>> frames;
-  std::vector<CanFrame> pending;
-  FirmwareState state = FirmwareState::kBoot;
-};
-
-class RecordingBus final : public CanBus {
- public:
-  RecordingBus(CanBus& bus, SentFrames& out) : bus_(bus), out_(out) {}
-  [[nodiscard]] std::string_view name() const noexcept override { return bus_.name(); }
-  [[nodiscard]] SendResult send(const CanFrame& f) noexcept override {
-    out_.pending.push_back(f);
-    return bus_.send(f);
-  }
-  [[nodiscard]] std::size_t drain(std::span<TimedFrame> out) noexcept override { return bus_.drain(out); }
-  [[nodiscard]] bool receive(TimedFrame& out, std::int64_t deadline_ns) noexcept override {
-    return bus_.receive(out, deadline_ns);
-  }
-  [[nodiscard]] BusState state() const noexcept override { return bus_.state(); }
-  [[nodiscard]] const BusCounters& counters() const noexcept override { return bus_.counters(); }
-
- private:
-  CanBus& bus_;
-  SentFrames& out_;
-};
-
-struct ModeRecording {
-  SentFrames sent;
-  std::vector<std::unique_ptr<RecordingBus>> buses;
-};
-
-CanBus* record_sends(void* ctx, std::size_t, CanBus& bus, const Clock&) {
-  auto* rec = static_cast<ModeRecording*>(ctx);
-  rec->buses.push_back(std::make_unique<RecordingBus>(bus, rec->sent));
-  return rec->buses.back().get();
-}
-
-bool close_period(void* ctx, const SimLogRow& row) {
-  SentFrames& s = static_cast<ModeRecording*>(ctx)->sent;
-  for (const CanFrame& f : s.pending) s.frames.emplace_back(s.state, f);
-  s.pending.clear();
-  s.state = static_cast<FirmwareState>(row.fw.state);
-  return true;
-}
-
 TEST(FirmwareSim, InVelocityModeTheControlStatesSendVelocitySetpointsAndTheTorqueStatesTorques) {
   const RigConfig cfg = load_rig_config(std::filesystem::path(CDPR_SOURCE_DIR) / "config/realistic.yaml");
   ASSERT_EQ(cfg.model.drives.mode, DriveCommandMode::kVelocity);
   const Scenario sc = make_scenario("hold", cfg.model);
-  ModeRecording rec;
+  testing::ModeRecording rec;
   rec.sent.frames.reserve(200000);
   FirmwareSimOptions opt;
   opt.plant = PlantKind::kWinch;
   opt.firmware.tracking_duration_s = 1.0;
   opt.keep_log = false;
-  opt.log_sink = &close_period;
+  opt.log_sink = &testing::close_period;
   opt.log_context = &rec;
-  opt.wrap_bus = &record_sends;
+  opt.wrap_bus = &testing::record_sends;
   opt.wrap_context = &rec;
   const FirmwareSimResult r = run_firmware_sim(cfg, sc, opt);
   ASSERT_EQ(r.final_state, FirmwareState::kStopped) << firmware_fault_name(r.fault);

@@ -117,6 +117,25 @@ check "a heavier grab: the metrics JSON carries the hint" test $? -eq 0
   > "$out/stops.txt" 2>&1
 check "paper-smooth at 5 m/s^2: accepted, and the hardest stop's shortfall is printed" \
   grep -q "stop paths: every stop can be flown; the hardest misses" "$out/stops.txt"
+# BOOT's drive check: a drive left at the ODrive default encoder rate (10 ms)
+# is refused before arming, named with setting, endpoint, expected and got,
+# exit 3 (the drives were asked; nothing moved); a rig file without the
+# endpoints file is refused before any bus is opened (exit 2).
+sed -e "$anchor" -e 's/^sim:$/sim:\n  drives:\n    settings: [{drive: 2, endpoint: axis0.config.can.encoder_msg_rate_ms, value: 10}]/' \
+  config/realistic.yaml > "$out/slow_encoder.yaml"
+"$winchctl" --config "$out/slow_encoder.yaml" --sim --plant winch --trajectory config/trajectories/realistic_loop.csv \
+  --metrics "$out/slow_encoder.json" > "$out/slow_encoder.txt" 2>&1
+check "a drive at the default encoder rate: exit 3" test $? -eq 3
+check "a drive at the default encoder rate: FAULT drive_check, drive 2" \
+  grep -q "final state FAULT (fault drive_check, drive 2)" "$out/slow_encoder.txt"
+check "a drive at the default encoder rate: the finding on stderr" grep -qF \
+  "winchctl: drive check: drive 2 (node 2, bus B): axis0.config.can.encoder_msg_rate_ms (endpoint 232): expected 1, got 10" \
+  "$out/slow_encoder.txt"
+/usr/bin/python3 -c "import json,sys; j=json.load(open('$out/slow_encoder.json')); sys.exit(len(j['drive_check']) != 1 or j['boot_to_tracking_s'] is not None)"
+check "a drive at the default encoder rate: the metrics JSON lists the finding, nothing tracked" test $? -eq 0
+grep -v '^  endpoints_file:' config/paper.yaml > "$out/no_endpoints.yaml"
+expect_refusal "a rig file without can.endpoints_file" "can.endpoints_file is not set" \
+  --config "$out/no_endpoints.yaml" --sim
 
 if [ $fails -ne 0 ]; then echo "$fails check(s) failed"; exit 1; fi
 echo "all passed"

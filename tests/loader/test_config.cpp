@@ -317,6 +317,74 @@ TEST(RigConfig, CanSectionSetsBusesDrivesByBusNameAndPeriods) {
   EXPECT_EQ(cfg.can.watchdog_timeout_s, 0.0);
 }
 
+TEST(RigConfig, TheEndpointsFileIsReadRelativeToTheRigFileAndItsErrorsNameBothFiles) {
+  const std::filesystem::path config = std::filesystem::path(CDPR_SOURCE_DIR) / "config";
+  const RigConfig shipped = load_rig_config(config / "paper.yaml");
+  ASSERT_TRUE(shipped.drive_endpoints.has_value());
+  EXPECT_EQ(shipped.drive_endpoints->fw, (std::array<std::uint8_t, 3>{0, 6, 10}));
+  EXPECT_EQ(shipped.drive_endpoints->at(odrive::DriveSetting::kEncoderRateMs).id, 232);
+  EXPECT_TRUE(shipped.firmware().drive_endpoints.has_value());  // what the firmware is told
+  EXPECT_FALSE(parse_rig_config(kMinimal, "min.yaml").drive_endpoints.has_value());
+  const std::string missing = error_of([&] {
+    (void)parse_rig_config(plus("can:\n  endpoints_file: odrive/none.json\n"), (config / "x.yaml").string());
+  });
+  EXPECT_NE(missing.find("x.yaml: can.endpoints_file: "), std::string::npos) << missing;
+  EXPECT_NE(missing.find("none.json: cannot open file"), std::string::npos) << missing;
+  EXPECT_NE(error_of([] {
+              (void)parse_rig_config(plus("can:\n  endpoints_file: ''\n"), "x.yaml");
+            }).find("can.endpoints_file: must name a flat_endpoints.json file"),
+            std::string::npos);
+}
+
+TEST(RigConfig, SerialNumbersAreHexAsOdrivetoolPrintsThemAndOnePerDrive) {
+  const std::string drives =
+      "can:\n  drives: [{node_id: 0, bus: A, serial_number: 3868345A3539}, {node_id: 1, bus: A},\n"
+      "           {node_id: 2, bus: B, serial_number: '0d5100000303'}, {node_id: 3, bus: B}]\n";
+  const RigConfig cfg = parse_rig_config(plus(drives), "s.yaml");
+  EXPECT_EQ(cfg.can.drives[0].serial_number, 0x3868345A3539u);
+  EXPECT_EQ(cfg.can.drives[1].serial_number, 0u);  // not recorded
+  EXPECT_EQ(cfg.can.drives[2].serial_number, 0x0D5100000303u);
+  const std::string twice = error_of([&] {
+    (void)parse_rig_config(
+        plus(with("{node_id: 1, bus: A}", "{node_id: 1, bus: A, serial_number: 3868345A3539}", drives)), "s.yaml");
+  });
+  EXPECT_NE(twice.find("can.drives[1].serial_number: serial number already given to can.drives[0]"), std::string::npos)
+      << twice;
+  const std::string bad =
+      error_of([&] { (void)parse_rig_config(plus(with("3868345A3539", "38G8", drives)), "s.yaml"); });
+  EXPECT_NE(bad.find("can.drives[0].serial_number: must be the drive's serial number in hex"), std::string::npos)
+      << bad;
+}
+
+TEST(RigConfig, SimDrivesGiveTheEmulatedDrivesAnotherIdentityOrSetting) {
+  const RigConfig cfg = parse_rig_config(plus("sim:\n  drives:\n    firmware: 0.6.11\n    hardware: 4.4.58\n"
+                                              "    serial_numbers: [A1, A2, A3, A4]\n"
+                                              "    settings:\n"
+                                              "      - {drive: 3, endpoint: axis0.config.can.encoder_msg_rate_ms, "
+                                              "value: 10}\n"),
+                                         "sim.yaml");
+  EXPECT_EQ(cfg.sim.drives.firmware, (std::array<std::uint8_t, 3>{0, 6, 11}));
+  EXPECT_EQ(cfg.sim.drives.hardware, (std::array<std::uint8_t, 3>{4, 4, 58}));
+  EXPECT_EQ(cfg.sim.drives.serial_numbers[3], 0xA4u);
+  ASSERT_EQ(cfg.sim.drives.settings.size(), 1u);
+  EXPECT_EQ(cfg.sim.drives.settings[0].drive, 3u);
+  EXPECT_EQ(cfg.sim.drives.settings[0].setting, odrive::DriveSetting::kEncoderRateMs);
+  EXPECT_EQ(cfg.sim.drives.settings[0].value, 10.0);
+  const std::string unknown = error_of([] {
+    (void)parse_rig_config(plus("sim:\n  drives:\n    settings: [{drive: 0, endpoint: axis0.nothing, value: 1}]\n"),
+                           "sim.yaml");
+  });
+  EXPECT_NE(unknown.find("sim.drives.settings[0].endpoint: must be the 0.6 endpoint path of a setting"),
+            std::string::npos)
+      << unknown;
+  EXPECT_NE(error_of([] {
+              (void)parse_rig_config(plus("sim:\n  drives:\n    settings: [{drive: 4, endpoint: "
+                                          "axis0.config.can.node_id, value: 1}]\n"),
+                                     "sim.yaml");
+            }).find("sim.drives.settings[0].drive"),
+            std::string::npos);
+}
+
 TEST(RigConfig, SafetySectionBrakesAndFloorAreRead) {
   const RigConfig cfg = parse_rig_config(rig_plus("  winches: {brake: [true, false, true, true]}\n"
                                                   "safety:\n"

@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <numbers>
@@ -19,12 +20,14 @@
 #include <variant>
 #include <vector>
 
+#include "app/emulated_drives.hpp"
 #include "control/kinematics.hpp"
 #include "control/rig_model.hpp"
 #include "control/tension_distribution.hpp"
 #include "control/winch_units.hpp"
 #include "hal/clock.hpp"
 #include "hal/odrive_can.hpp"
+#include "hal/odrive_sdo.hpp"
 #include "hal/virtual_bus.hpp"
 #include "loader/config.hpp"
 
@@ -1206,6 +1209,202 @@ TEST(SimulatedRig, EnteringPositionModeTheDriveHoldsWhereItIs) {
   const double estimate_rev = bench.last_estimate(1)->pos_rev;
   EXPECT_NEAR(bench.rig().axis_input(1).pos_rev, estimate_rev, 1e-3);
   EXPECT_EQ(bench.rig().axis(1).state, AxisState::kClosedLoopControl);
+}
+
+// ---------------------------------------------------------------------------
+// Who the drives are: Get_Version, Address and SDO (app/emulated_drives.hpp)
+
+// The realistic rig's drives with their identities; `edit` changes the rig
+// file first (its sim.drives).
+struct IdentityBench {
+  RigConfig cfg;
+  std::unique_ptr<Bench> bench;
+  explicit IdentityBench(const std::function<void(RigConfig&)>& edit = {}, const RigFaults& faults = {}) {
+    cfg = realistic_config();
+    if (edit) edit(cfg);
+    bench = std::make_unique<Bench>(cfg, PlantKind::kIdeal, faults);
+    const auto ids = emulated_drive_identities(cfg);
+    EXPECT_TRUE(ids.has_value());
+    bench->rig().set_drive_identities(*ids);
+  }
+  [[nodiscard]] std::uint16_t id(odrive::DriveSetting s) const { return cfg.drive_endpoints->at(s).id; }
+  [[nodiscard]] std::uint16_t id(odrive::DriveFunction f) const { return cfg.drive_endpoints->id(f); }
+  void read(std::size_t axis, std::uint16_t endpoint) {
+    bench->send(axis, odrive::RxSdo{odrive::SdoOpcode::kRead, endpoint, {}});
+  }
+  void write(std::size_t axis, std::uint16_t endpoint, odrive::SdoType type, double v) {
+    odrive::RxSdo m{odrive::SdoOpcode::kWrite, endpoint, {}};
+    ASSERT_TRUE(odrive::sdo_encode(type, v, m.value));
+    bench->send(axis, m);
+  }
+  [[nodiscard]] std::vector<odrive::TxSdo> answers(std::size_t axis, std::int64_t from_ns = 0) const {
+    std::vector<odrive::TxSdo> out;
+    for (const Rx& r : bench->from(axis, Cmd::kTxSdo, from_ns)) {
+      odrive::TxSdo t;
+      EXPECT_EQ(odrive::decode(r.frame, t), odrive::DecodeStatus::kOk);
+      out.push_back(t);
+    }
+    return out;
+  }
+};
+
+TEST(SimulatedRigIdentity, EachDriveAnswersGetVersionAndTheBroadcastAddressRequestWithItsOwnIdentity) {
+  IdentityBench ib([](RigConfig& c) { c.can.drives[1].serial_number = 0x3868345A3539; });
+  ib.bench->send(2, odrive::Request{Cmd::kGetVersion});
+  ib.bench->send_on(0, odrive::encode(odrive::kBroadcastNode, odrive::Request{Cmd::kAddress}));
+  ib.bench->step();
+  const auto v = ib.bench->from(2, Cmd::kGetVersion);
+  ASSERT_EQ(v.size(), 1u);
+  odrive::Version version;
+  ASSERT_EQ(odrive::decode(v[0].frame, version), odrive::DecodeStatus::kOk);
+  EXPECT_EQ(version, (odrive::Version{2, 6, 2, 0, 0, 6, 10, 0}));  // config/odrive: 0.6.10 on 6.2.0
+  // Both drives of bus A answer the broadcast, each under its own node id.
+  for (std::size_t axis : {0u, 1u}) {
+    const auto a = ib.bench->from(axis, Cmd::kAddress);
+    ASSERT_EQ(a.size(), 1u) << axis;
+    odrive::Address addr;
+    ASSERT_EQ(odrive::decode(a[0].frame, addr), odrive::DecodeStatus::kOk);
+    EXPECT_EQ(addr.node_id, ib.bench->node(axis));
+    EXPECT_EQ(addr.serial_number, axis == 1 ? 0x3868345A3539ull : made_up_serial_number(axis));
+  }
+  EXPECT_TRUE(ib.bench->from(2, Cmd::kAddress).empty());  // bus B was not asked
+}
+
+TEST(SimulatedRigIdentity, AReadAnswersTheSettingInItsTypeAndAnUnknownEndpointGoesUnanswered) {
+  IdentityBench ib;
+  ib.read(3, ib.id(odrive::DriveSetting::kEncoderRateMs));
+  ib.read(3, ib.id(odrive::DriveSetting::kTorqueConstant));
+  ib.read(3, 4321);
+  ib.bench->step();
+  const auto a = ib.answers(3);
+  ASSERT_EQ(a.size(), 2u);
+  EXPECT_EQ(a[0], (odrive::TxSdo{232, {1, 0, 0, 0}, 4}));  // 1 ms, uint32
+  EXPECT_EQ(a[1].endpoint_id, 259);
+  EXPECT_FLOAT_EQ(static_cast<float>(*odrive::sdo_decode(odrive::SdoType::kFloat, a[1].value)), 0.0551f);
+  EXPECT_EQ(ib.bench->rig().axis(3).counters.sdo_unknown, 1u);
+}
+
+TEST(SimulatedRigIdentity, TheEncoderBandwidthReadIsTheEmulatedPllsAndSimDrivesOverridesASetting) {
+  IdentityBench ib([](RigConfig& c) {
+    c.sim.sensors.encoder_pll_bandwidth_rad_s = 500.0;
+    c.sim.drives.settings.push_back({2, odrive::DriveSetting::kEncoderRateMs, 10.0});
+  });
+  ib.read(2, ib.id(odrive::DriveSetting::kEncoderBandwidth));
+  ib.read(2, ib.id(odrive::DriveSetting::kEncoderRateMs));
+  ib.read(1, ib.id(odrive::DriveSetting::kEncoderRateMs));
+  ib.bench->step();
+  const auto a = ib.answers(2);
+  ASSERT_EQ(a.size(), 2u);
+  EXPECT_EQ(*odrive::sdo_decode(odrive::SdoType::kFloat, a[0].value), 500.0);
+  EXPECT_EQ(a[1].value, (odrive::SdoValue{10, 0, 0, 0}));
+  EXPECT_EQ(ib.answers(1).at(0).value, (odrive::SdoValue{1, 0, 0, 0}));  // only drive 2 was changed
+}
+
+TEST(SimulatedRigIdentity, AWriteIsConfirmedFromFirmware0611AndSilentBefore) {
+  for (std::uint8_t revision : {10, 11}) {
+    IdentityBench ib([revision](RigConfig& c) { c.sim.drives.firmware = std::array<std::uint8_t, 3>{0, 6, revision}; });
+    const std::uint16_t rate = ib.id(odrive::DriveSetting::kEncoderRateMs);
+    ib.write(0, rate, odrive::SdoType::kUint32, 2.0);
+    ib.bench->step();
+    const auto confirmed = ib.answers(0);
+    if (revision == 11) {
+      ASSERT_EQ(confirmed.size(), 1u);
+      EXPECT_EQ(confirmed[0], (odrive::TxSdo{rate, {2, 0, 0, 0}, 4}));
+    } else {
+      EXPECT_TRUE(confirmed.empty());
+    }
+    const std::int64_t t = ib.bench->now_ns();
+    ib.read(0, rate);
+    ib.bench->step();
+    ASSERT_EQ(ib.answers(0, t).size(), 1u);
+    EXPECT_EQ(ib.answers(0, t)[0].value, (odrive::SdoValue{2, 0, 0, 0})) << int(revision);  // the live value
+  }
+}
+
+TEST(SimulatedRigIdentity, SaveConfigurationKeepsAWriteThroughItsRebootAndAPlainRebootForgetsIt) {
+  IdentityBench ib;
+  const std::uint16_t gain = ib.id(odrive::DriveSetting::kVelGain);
+  ib.write(1, gain, odrive::SdoType::kFloat, 0.25);
+  ib.write(1, ib.id(odrive::DriveFunction::kReboot), odrive::SdoType::kUint32, 0.0);
+  ib.write(2, gain, odrive::SdoType::kFloat, 0.25);
+  ib.write(2, ib.id(odrive::DriveFunction::kSaveConfiguration), odrive::SdoType::kUint32, 0.0);
+  ib.bench->step();
+  EXPECT_TRUE(ib.bench->rig().axis(1).rebooting);
+  EXPECT_TRUE(ib.bench->rig().axis(2).rebooting);
+  ib.bench->step(static_cast<int>(SimulatedRig::kRebootTime_s * 1000) + 2);
+  const std::int64_t t = ib.bench->now_ns();
+  ib.read(1, gain);
+  ib.read(2, gain);
+  ib.bench->step();
+  EXPECT_FLOAT_EQ(static_cast<float>(*odrive::sdo_decode(odrive::SdoType::kFloat, ib.answers(1, t).at(0).value)),
+                  0.1667f);  // the rig file's, as stored
+  EXPECT_FLOAT_EQ(static_cast<float>(*odrive::sdo_decode(odrive::SdoType::kFloat, ib.answers(2, t).at(0).value)),
+                  0.25f);
+}
+
+TEST(SimulatedRigIdentity, AWriteOfAValueItsTypeCannotHoldIsIgnored) {
+  IdentityBench ib;
+  const std::uint16_t flag = ib.id(odrive::DriveSetting::kEnableWatchdog);
+  ib.bench->send(0, odrive::RxSdo{odrive::SdoOpcode::kWrite, flag, {7, 0, 0, 0}});  // a bool of 7
+  ib.read(0, flag);
+  ib.bench->step();
+  EXPECT_EQ(ib.bench->rig().axis(0).counters.sdo_bad_value, 1u);
+  EXPECT_EQ(ib.answers(0).at(0).value, (odrive::SdoValue{1, 0, 0, 0}));
+}
+
+TEST(SimulatedRigIdentity, WithoutAnIdentityADriveAnswersNoneOfVersionAddressOrSdo) {
+  Bench bench(realistic_config());
+  bench.send(0, odrive::Request{Cmd::kGetVersion});
+  bench.send(0, odrive::RxSdo{odrive::SdoOpcode::kRead, 232, {}});
+  bench.step();
+  EXPECT_TRUE(bench.from(0, Cmd::kGetVersion).empty());
+  EXPECT_TRUE(bench.from(0, Cmd::kTxSdo).empty());
+  EXPECT_EQ(bench.rig().axis(0).counters.no_identity, 2u);
+}
+
+TEST(SimulatedRigIdentity, InjectedSdoFaultsMisbehaveAsTheirNamesSay) {
+  const auto with = [](SdoFault f) {
+    RigFaults faults;
+    faults.sdo_fault_axis = 2;
+    faults.sdo_fault = f;
+    return faults;
+  };
+  {
+    IdentityBench ib({}, with(SdoFault::kWrongEndpoint));
+    ib.read(2, 232);
+    ib.bench->step();
+    EXPECT_EQ(ib.answers(2).at(0).endpoint_id, 233);
+  }
+  {
+    IdentityBench ib({}, with(SdoFault::kShortFrame));
+    ib.read(2, 232);
+    ib.bench->step();
+    EXPECT_EQ(ib.bench->from(2, Cmd::kTxSdo).at(0).frame.dlc, 5);
+  }
+  {
+    IdentityBench ib({}, with(SdoFault::kDuplicateNode));
+    ib.read(2, 232);
+    ib.bench->send(2, odrive::Request{Cmd::kGetVersion});
+    ib.bench->step();
+    EXPECT_EQ(ib.answers(2).size(), 2u);
+    EXPECT_EQ(ib.bench->from(2, Cmd::kGetVersion).size(), 2u);
+  }
+  {
+    IdentityBench ib({}, with(SdoFault::kSilent));
+    ib.read(2, 232);
+    ib.bench->send(2, odrive::Request{Cmd::kGetVersion});
+    ib.bench->step(3);
+    EXPECT_TRUE(ib.answers(2).empty());
+    EXPECT_TRUE(ib.bench->from(2, Cmd::kGetVersion).empty());
+    EXPECT_FALSE(ib.bench->from(2, Cmd::kHeartbeat).empty());  // it is alive
+  }
+  {
+    IdentityBench ib({}, with(SdoFault::kUnsolicited));
+    ib.bench->step(3);
+    ASSERT_EQ(ib.answers(2).size(), 1u);  // once, unasked
+    EXPECT_EQ(ib.answers(2)[0].endpoint_id, 1);
+    EXPECT_TRUE(ib.answers(3).empty());
+  }
 }
 
 }  // namespace
