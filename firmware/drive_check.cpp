@@ -95,8 +95,8 @@ void DriveCheck::compare(std::size_t i) noexcept {
 void DriveCheck::end_identify(std::size_t i) noexcept {
   DriveCheckRecord& r = records_[i];
   const Progress& p = progress_[i];
-  // Each repeat of Get_Version may draw a late answer to the one before.
-  if (p.versions > static_cast<std::uint32_t>(identify_tries_)) {
+  // A repeat of Get_Version may draw a late answer to the one before.
+  if (p.versions > (identify_tries_ > 1 ? 2u : 1u)) {
     r.answers = p.versions;
     fail(i, DriveCheckFailure::kDuplicateNode);
     return;
@@ -130,10 +130,14 @@ void DriveCheck::identify(DriveIo& io, std::int64_t now_ns) noexcept {
   bool ask_again = false;
   for (std::size_t i = 0; i < kNumCables; ++i) {
     if (progress_[i].phase != Phase::kIdentify) continue;
+    Progress& p = progress_[i];
+    // A drive not heard from yet (no heartbeat: still booting, or its
+    // process not yet up in a HIL session) is asked again without counting:
+    // BOOT's timeout ends the wait.
+    const bool heard = io.drives()[i].status().heartbeat_seen;
     if (records_[i].version_seen) {
       end_identify(i);
-    } else if (identify_tries_ >= settings_.tries) {
-      progress_[i].tries = identify_tries_;
+    } else if (heard && p.tries >= settings_.tries) {
       fail(i, DriveCheckFailure::kNoVersion);
     } else {
       ask_again = true;
@@ -143,8 +147,10 @@ void DriveCheck::identify(DriveIo& io, std::int64_t now_ns) noexcept {
   ++identify_tries_;
   identify_since_ns_ = now_ns;
   for (std::size_t i = 0; i < kNumCables; ++i) {
-    if (progress_[i].phase != Phase::kIdentify) continue;
-    progress_[i].versions = 0;
+    Progress& p = progress_[i];
+    if (p.phase != Phase::kIdentify) continue;
+    p.versions = 0;
+    if (io.drives()[i].status().heartbeat_seen) ++p.tries;
     const WinchDrive& d = io.drives()[i];
     io.send(d.bus(), d.version_request_frame());
   }
@@ -218,6 +224,7 @@ void DriveCheck::step(DriveIo& io, std::int64_t now_ns) noexcept {
     std::array<bool, 8> address_asked{};
     for (std::size_t i = 0; i < kNumCables; ++i) {
       progress_[i].phase = Phase::kIdentify;
+      progress_[i].tries = io.drives()[i].status().heartbeat_seen ? 1 : 0;
       const WinchDrive& d = io.drives()[i];
       io.send(d.bus(), d.version_request_frame());
     }

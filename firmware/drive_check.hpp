@@ -9,7 +9,10 @@
 //    Address request at the broadcast node (every ODrive >= 0.6.9 on the
 //    bus answers it with its node id and serial number). Answers are
 //    collected over a window (window_s, at least two periods); a drive that
-//    gave no version is asked again (tries in all). Address is asked once:
+//    gave no version is asked again (tries in all, counted from its first
+//    heartbeat: a drive not heard from yet is still booting, or its process
+//    not up in a HIL session, and BOOT's own timeout ends that wait).
+//    Address is asked once:
 //    a second request would make every drive on the bus answer twice.
 //    More than one version or address answer for one node in a window:
 //    two drives answer for that node id.

@@ -84,9 +84,17 @@ struct Bench {
   };
   std::vector<Pending> pending;  // answers on their way
 
-  explicit Bench(const std::function<void(RigConfig&)>& edit = {}) {
+  // silent: drives from which no heartbeat comes (not there, or still booting).
+  explicit Bench(const std::function<void(RigConfig&)>& edit = {}, std::array<bool, 4> silent = {}) {
     cfg = load_rig_config(std::filesystem::path(CDPR_SOURCE_DIR) / "config/realistic.yaml");
     if (edit) edit(cfg);
+    // Each drive's heartbeat is in before the first period (IDLE, no error).
+    for (std::size_t i = 0; i < 4; ++i)
+      if (!silent[i])
+        (cfg.can.drives[i].bus == 0 ? a : b)
+            .inbox.push_back(
+                {odrive::encode(cfg.can.drives[i].node_id, odrive::Heartbeat{0, odrive::AxisState::kIdle, 0, true}),
+                 0});
     io = std::make_unique<DriveIo>(cfg.can, buses, kPeriod_s, 20, true, counters);
     check = std::make_unique<DriveCheck>(cfg.firmware(), kPeriod_s);
     for (std::size_t i = 0; i < 4; ++i) {
@@ -228,6 +236,19 @@ TEST(DriveCheck, ADriveThatNeverAnswersGetVersionIsAskedThreeTimesThenNamed) {
   EXPECT_TRUE(bench.check->record(2).failure == DriveCheckFailure::kNone);  // the others carry on
   EXPECT_NE(bench.findings()[0].find("drive 3 (node 3, bus B): no answer to Get_Version (3 requests)"),
             std::string::npos);
+}
+
+TEST(DriveCheck, ADriveNotHeardFromYetIsAskedForItsVersionUntilItIsThere) {
+  Bench bench({}, {false, false, true, false});
+  bench.drives[2].answers_version = false;  // not up yet
+  for (int k = 0; k < 100; ++k) bench.period();
+  EXPECT_FALSE(bench.check->done());  // BOOT's timeout, not the check, ends this wait
+  EXPECT_EQ(bench.check->record(2).failure, DriveCheckFailure::kNone);
+  // It comes up: its heartbeat, then its answers.
+  bench.b.inbox.push_back({odrive::encode(2, odrive::Heartbeat{0, odrive::AxisState::kIdle, 0, true}), bench.now_ns});
+  bench.drives[2].answers_version = true;
+  bench.run();
+  EXPECT_TRUE(bench.check->passed()) << ::testing::PrintToString(bench.findings());
 }
 
 TEST(DriveCheck, TwoAnswersToOneGetVersionAreTwoDrivesOnOneNodeId) {
