@@ -2,12 +2,13 @@
 # they share (the firmware against the simulated rig in one process, the
 # rig served on SocketCAN). The only code that takes a whole RigConfig and
 # turns loader errors into exit codes. May use every module.
-add_library(cdpr_app STATIC sim_run.cpp serve.cpp scenario_choice.cpp compare.cpp preflight.cpp emulated_drives.cpp)
+add_library(cdpr_app STATIC sim_run.cpp serve.cpp scenario_choice.cpp compare.cpp preflight.cpp emulated_drives.cpp
+                             winchctl_drives.cpp outputs.cpp)
 target_link_libraries(cdpr_app PUBLIC cdpr_firmware cdpr_sim cdpr_loader)
 
 # winchctl: CLI and wiring (winchctl_main.cpp), one file per mode.
 add_executable(winchctl winchctl_main.cpp winchctl_sim.cpp winchctl_can.cpp winchctl_replay.cpp
-                        signals.cpp outputs.cpp)
+                        signals.cpp)
 target_link_libraries(winchctl PRIVATE cdpr_app CLI11::CLI11)
 target_compile_definitions(winchctl PRIVATE CDPR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -4,6 +4,8 @@
 //   winchctl --config config/paper.yaml --sim --scenario paper --metrics out.json --plots out/
 //   winchctl --config config/paper.yaml --can can0,can1 --scenario hold --log fw.csv   (real drives)
 //   winchctl --config config/paper.yaml --replay run.log --log replay.csv   (a --candump recording, no bus)
+//   winchctl scan --config config/paper.yaml --can can0,can1               (the drives on each bus)
+//   winchctl configure-drives --config config/paper.yaml --can can0,can1   (the rig file's settings into them)
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
@@ -15,6 +17,7 @@
 #include "app/scenario_choice.hpp"
 #include "app/signals.hpp"
 #include "app/winchctl_can.hpp"
+#include "app/winchctl_drives.hpp"
 #include "app/winchctl_replay.hpp"
 #include "app/winchctl_sim.hpp"
 #include "loader/config.hpp"
@@ -160,7 +163,31 @@ int main(int argc, char** argv) {
                  "no bus: run the estimator on a candump log (--log: CSV; --can: the log's interfaces for the "
                  "config's buses; --rate: fixed evaluation rate)")
       ->check(CLI::ExistingFile);
+  // Subcommands beside the flags above (which keep working without one).
+  DriveTarget target;
+  std::string drives_config = "config/paper.yaml";
+  const auto add_drive_command = [&](const char* name, const char* what) {
+    CLI::App* sub = app.add_subcommand(name, what);
+    sub->add_option("--config", drives_config, "rig file (YAML)")->check(CLI::ExistingFile);
+    sub->add_flag("--sim", target.sim, "the simulated rig's emulated drives, in this process");
+    sub->add_option("--can", target.can_ifaces, "CAN interfaces for the config's buses, in order: IFACE[,IFACE]");
+    sub->add_option("--metrics", target.metrics_path, "write the findings as JSON here");
+    return sub;
+  };
+  CLI::App* scan = add_drive_command("scan", "list the drives on each bus: node, serial, versions, state, errors");
+  CLI::App* configure = add_drive_command(
+      "configure-drives", "write the rig file's settings to every drive, read them back, save only if all agree");
   CLI11_PARSE(app, argc, argv);
+  if (scan->parsed() || configure->parsed()) {
+    install_signal_handlers();
+    try {
+      const RigConfig cfg = load_rig_config(drives_config);
+      return scan->parsed() ? run_scan(cfg, target) : run_configure_drives(cfg, target);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "winchctl: %s\n", e.what());
+      return kExitRefused;
+    }
+  }
   a.scenario_given = scenario_opt->count() > 0;
   a.trajectory_given = traj_opt->count() > 0;
   a.duration_given = duration_opt->count() > 0;

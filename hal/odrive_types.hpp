@@ -141,6 +141,28 @@ enum class AxisState : std::uint8_t {
 };
 inline constexpr std::uint32_t kMaxAxisState = 14;
 
+// The ODrive enum's name, e.g. "CLOSED_LOOP_CONTROL"; "unknown" otherwise.
+[[nodiscard]] constexpr std::string_view axis_state_name(AxisState s) noexcept {
+  switch (s) {
+    case AxisState::kUndefined: return "UNDEFINED";
+    case AxisState::kIdle: return "IDLE";
+    case AxisState::kStartupSequence: return "STARTUP_SEQUENCE";
+    case AxisState::kFullCalibrationSequence: return "FULL_CALIBRATION_SEQUENCE";
+    case AxisState::kMotorCalibration: return "MOTOR_CALIBRATION";
+    case AxisState::kSensorlessControl: return "SENSORLESS_CONTROL";
+    case AxisState::kEncoderIndexSearch: return "ENCODER_INDEX_SEARCH";
+    case AxisState::kEncoderOffsetCalibration: return "ENCODER_OFFSET_CALIBRATION";
+    case AxisState::kClosedLoopControl: return "CLOSED_LOOP_CONTROL";
+    case AxisState::kLockinSpin: return "LOCKIN_SPIN";
+    case AxisState::kEncoderDirFind: return "ENCODER_DIR_FIND";
+    case AxisState::kHoming: return "HOMING";
+    case AxisState::kEncoderHallPolarityCalibration: return "ENCODER_HALL_POLARITY_CALIBRATION";
+    case AxisState::kEncoderHallPhaseCalibration: return "ENCODER_HALL_PHASE_CALIBRATION";
+    case AxisState::kAnticoggingCalibration: return "ANTICOGGING_CALIBRATION";
+  }
+  return "unknown";
+}
+
 // ODrive.Controller.ControlMode
 enum class ControlMode : std::uint8_t {
   kVoltageControl = 0,

@@ -776,10 +776,58 @@ def check_drive_mode(out):
     finish(p, "hil.drive_mode")
 
 
+def check_commission(out):
+    """A new rig over vcan (vm_jobs.sh job commission): drive 2 left at the
+    ODrive default encoder rate and drive 3 without the torque-mode
+    velocity limiter. winchctl --can refused to arm with exit 3, naming both
+    (drive, endpoint, expected, got), having sent no closed-loop request;
+    winchctl scan listed the four drives with their versions and serial
+    numbers; winchctl configure-drives wrote exactly those two settings,
+    read them back, saved and read them again after the reboot (exit 0);
+    and the next winchctl --can armed, held and stopped (exit 0)."""
+    d = os.path.join(out, "commission")
+    show_job(d)
+    need_files(d, ["refused.exit", "refused.txt", "refused.json", "scan.exit", "scan.json", "configure.exit",
+                   "configure.json", "configure.txt", "fw.exit", "fw.json"])
+    p = Problems([])
+    code = int(read_text(os.path.join(d, "refused.exit")))
+    refused = json.load(open(os.path.join(d, "refused.json")))
+    print(f"before: winchctl exit {code}, fault {refused['fault']}, findings {refused.get('drive_check')}")
+    p.check(code == 3, f"winchctl exit {code} on the unconfigured drives, not 3")
+    p.check(refused["fault"] == "drive_check", f"fault {refused['fault']}, not drive_check")
+    want = ["drive 2 (node 2, bus B): axis0.config.can.encoder_msg_rate_ms (endpoint 232): expected 1, got 10",
+            "drive 3 (node 3, bus B): axis0.controller.config.enable_torque_mode_vel_limit (endpoint 378): "
+            "expected 1, got 0"]
+    p.check(refused.get("drive_check") == want, f"findings {refused.get('drive_check')}")
+    p.check(refused.get("boot_to_tracking_s") in (None, 0, 0.0), "the refused run tracked")
+    code = int(read_text(os.path.join(d, "scan.exit")))
+    scan = json.load(open(os.path.join(d, "scan.json")))
+    drives = [n for b in scan["buses"] for n in b["drives"]]
+    print(f"scan: exit {code}, " + ", ".join(f"node {n['node_id']} {n['serial_number']} fw {n['firmware']} "
+                                             f"{n['axis_state']}" for n in drives))
+    p.check(code == 0, f"scan exit {code}")
+    p.check(sorted(n["node_id"] for n in drives) == [0, 1, 2, 3], f"scan found nodes {[n['node_id'] for n in drives]}")
+    p.check(all(n["firmware"] == "0.6.10" and n["serial_number"] for n in drives), "a drive without version or serial")
+    code = int(read_text(os.path.join(d, "configure.exit")))
+    conf = json.load(open(os.path.join(d, "configure.json")))
+    written = [(x["drive"], w["endpoint"]) for x in conf.get("drives", []) for w in x["written"]]
+    print(f"configure-drives: exit {code}, wrote {written}, saved {conf.get('saved')}")
+    p.check(code == 0, f"configure-drives exit {code}")
+    p.check(written == [(2, "axis0.config.can.encoder_msg_rate_ms"),
+                        (3, "axis0.controller.config.enable_torque_mode_vel_limit")], f"wrote {written}")
+    p.check(conf.get("saved") is True and conf.get("after_reboot_disagree") == [], "not saved, or lost at the reboot")
+    code = int(read_text(os.path.join(d, "fw.exit")))
+    fw = json.load(open(os.path.join(d, "fw.json")))
+    print(f"after: winchctl exit {code}, final state {fw['final_state']}, fault {fw['fault']}")
+    p.check(code == 0 and fw["final_state"] == "STOPPED", f"after configure-drives: exit {code}, {fw['final_state']} "
+            f"({fw['fault']})")
+    finish(p, "hil.commission")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("job", choices=["socketcan", "two_process", "fault_silent_node", "fault_frozen_encoder",
-                                    "fault_axis_error", "drive_mode"])
+                                    "fault_axis_error", "drive_mode", "commission"])
     ap.add_argument("out_dir")
     ap.add_argument("--bin", help="build's bin directory (two_process: winchctl --sim for the bound)")
     a = ap.parse_args()
@@ -789,6 +837,8 @@ def main():
         check_socketcan(out)
     elif a.job == "drive_mode":
         check_drive_mode(out)
+    elif a.job == "commission":
+        check_commission(out)
     elif a.job == "two_process":
         if not a.bin:
             ap.error("two_process needs --bin")

@@ -16,6 +16,10 @@
 #   fault_axis_error      drive 1 reports DRV_FAULT (and disarms itself) while TRACKING paper-smooth
 #   socketcan             the SocketCanBus gtest binary against the kernel's CAN stack (vcan0, vcan1)
 #   candump               canplayer / candump next to winchctl's candump logs (tests/hil/candump_canplayer.sh vm)
+#   commission            a rig whose drive 2 is left at the ODrive default encoder rate (10 ms) and
+#                         drive 3 without the torque-mode velocity limiter: winchctl --can refuses
+#                         to arm (exit 3), winchctl scan lists the four drives, winchctl
+#                         configure-drives writes, reads back and saves, then winchctl --can holds
 #
 # A two-process job starts winchctl first and the rig once the firmware's
 # loop runs (BOOT waits up to 3 s for the heartbeats), so that the rig's
@@ -37,7 +41,7 @@ set -u
 bin=$1
 gtest=$2
 out=$3
-jobs=${4:-"two_process fault_silent_node fault_frozen_encoder fault_axis_error drive_mode socketcan candump"}
+jobs=${4:-"two_process fault_silent_node fault_frozen_encoder fault_axis_error drive_mode commission socketcan candump"}
 pairs=${CDPR_HIL_PAIRS:-vcan0,vcan1}
 rate=100 # under TCG the firmware runs at 100 Hz (tools/vcan-vm.md)
 
@@ -262,6 +266,44 @@ for job in $jobs; do
         job_motion="--trajectory config/trajectories/realistic_loop.csv" \
         run_job drive_mode csv 16 $fault_after_cs
       unset rig_file fw_rig job_motion
+      ;;
+    commission)
+      # One rig (winchsim serve, a long-running process: what configure-drives
+      # saves survives into the next winchctl) and four winchctl runs after
+      # one another, alone on a pair.
+      finish_prev
+      next_pair
+      w=$scratch/commission
+      mkdir -p "$w" "$out/commission"
+      sed -e "s#^  endpoints_file: odrive/#  endpoints_file: $PWD/config/odrive/#" \
+        -e 's/^sim:$/sim:\n  drives:\n    settings:\n      - {drive: 2, endpoint: axis0.config.can.encoder_msg_rate_ms, value: 10}\n      - {drive: 3, endpoint: axis0.controller.config.enable_torque_mode_vel_limit, value: 0}/' \
+        config/paper.yaml >"$w/rig.yaml"
+      stamp "$w/times.txt" start
+      timeout -k 5 120 "$bin/winchsim" serve --config "$w/rig.yaml" --can "$ifaces" --duration 60 \
+        >"$w/serve.txt" 2>&1 &
+      serve=$!
+      sleep 1
+      fw_args="--config config/paper.yaml --gains config/gains/tuned.yaml --can $ifaces --rate $rate"
+      # shellcheck disable=SC2086 # word lists
+      timeout -k 5 60 "$bin/winchctl" $fw_args --scenario hold --duration 1 --metrics "$w/refused.json" \
+        >"$w/refused.txt" 2>&1
+      echo $? >"$w/refused.exit"
+      timeout -k 5 60 "$bin/winchctl" scan --config config/paper.yaml --can "$ifaces" --metrics "$w/scan.json" \
+        >"$w/scan.txt" 2>&1
+      echo $? >"$w/scan.exit"
+      timeout -k 5 60 "$bin/winchctl" configure-drives --config config/paper.yaml --can "$ifaces" \
+        --metrics "$w/configure.json" >"$w/configure.txt" 2>&1
+      echo $? >"$w/configure.exit"
+      # shellcheck disable=SC2086
+      timeout -k 5 60 "$bin/winchctl" $fw_args --scenario hold --duration 1 --metrics "$w/fw.json" \
+        >"$w/fw.txt" 2>&1
+      echo $? >"$w/fw.exit"
+      kill -TERM "$serve" 2>/dev/null
+      wait "$serve"
+      echo $? >"$w/serve.exit"
+      stamp "$w/times.txt" end
+      save commission
+      echo "job commission done"
       ;;
     *) echo "vm_jobs.sh: unknown job $job" >&2 ;;
   esac

@@ -1,0 +1,324 @@
+// `winchctl scan` and `winchctl configure-drives`. Behaviour: app/winchctl_drives.hpp.
+#include "app/winchctl_drives.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "app/emulated_drives.hpp"
+#include "app/outputs.hpp"
+#include "firmware/drive_session.hpp"
+#include "firmware/drive_settings_check.hpp"
+#include "hal/clock.hpp"
+#include "hal/socketcan_bus.hpp"
+#include "hal/virtual_bus.hpp"
+#include "sim/metrics.hpp"
+#include "sim/odrive_rig.hpp"
+
+namespace cdpr::winchctl {
+namespace {
+
+constexpr std::int64_t kSimStep_ns = 1'000'000;
+
+std::string hex(std::uint64_t v) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "%llX", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+std::string triple(std::uint8_t a, std::uint8_t b, std::uint8_t c) {
+  return std::to_string(a) + "." + std::to_string(b) + "." + std::to_string(c);
+}
+
+std::string fw_of(const odrive::Version& v) { return triple(v.fw_major, v.fw_minor, v.fw_revision); }
+std::string hw_of(const odrive::Version& v) { return triple(v.hw_major, v.hw_minor, v.hw_variant); }
+
+std::string value_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+// The buses the session talks on: one per interface (--can; config buses
+// that share an interface share its session bus) or one per config bus
+// over VirtualBus to the simulated rig (--sim), whose drives step with the
+// virtual clock while the session waits.
+class DriveLink {
+ public:
+  DriveLink(const RigConfig& cfg, const DriveTarget& t) {
+    if (t.sim) {
+      for (const CanBusConfig& b : cfg.can.buses) {
+        VirtualBusConfig vc;
+        vc.name = b.name;
+        vc.bitrate_bps = b.bitrate_bps;
+        vc.endpoints = 2;
+        wires_.push_back(std::make_unique<VirtualBus>(vclock_, vc));
+        host_.push_back(&wires_.back()->endpoint(0));
+        rig_side_.push_back(&wires_.back()->endpoint(1));
+        names_.push_back(b.name);
+      }
+      for (std::size_t b = 0; b < cfg.can.buses.size(); ++b) session_bus_.push_back(b);
+      rig_ = std::make_unique<SimulatedRig>(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, rig_side_, RigFaults{},
+                                            DisturbanceParams{}, cfg.model.p_WHome);
+      if (const auto ids = emulated_drive_identities(cfg)) rig_->set_drive_identities(*ids);
+      session_ = std::make_unique<DriveSession>(host_, vclock_, [this](std::int64_t until_ns) {
+        while (vclock_.now_ns() < until_ns) {
+          vclock_.advance_ns(kSimStep_ns);
+          rig_->step(vclock_.now_ns(), 1e-9 * static_cast<double>(kSimStep_ns));
+        }
+      });
+    } else {
+      names_ = split_commas(t.can_ifaces);
+      for (const std::string& n : names_) {
+        sockets_.push_back(std::make_unique<SocketCanBus>(n, SocketCanOptions{}));
+        host_.push_back(sockets_.back().get());
+      }
+      for (std::size_t b = 0; b < cfg.can.buses.size(); ++b) session_bus_.push_back(std::min(b, names_.size() - 1));
+      session_ =
+          std::make_unique<DriveSession>(host_, mono_, [this](std::int64_t until_ns) { mono_.sleep_until(until_ns); });
+    }
+  }
+
+  [[nodiscard]] DriveSession& session() { return *session_; }
+  // The session bus of a config bus, and the name it is listed under.
+  [[nodiscard]] std::size_t bus_of(std::size_t config_bus) const { return session_bus_.at(config_bus); }
+  [[nodiscard]] const std::vector<std::string>& names() const { return names_; }
+
+ private:
+  VirtualClock vclock_{0};
+  MonotonicClock mono_;
+  std::vector<std::unique_ptr<VirtualBus>> wires_;
+  std::vector<std::unique_ptr<SocketCanBus>> sockets_;
+  std::vector<CanBus*> host_, rig_side_;
+  std::vector<std::string> names_;
+  std::vector<std::size_t> session_bus_;
+  std::unique_ptr<SimulatedRig> rig_;
+  std::unique_ptr<DriveSession> session_;
+};
+
+bool target_ok(const RigConfig& cfg, const DriveTarget& t, const char* what) {
+  if (t.sim == !t.can_ifaces.empty()) {
+    std::fprintf(stderr, "winchctl %s: give exactly one of --sim and --can IFACE[,IFACE]\n", what);
+    return false;
+  }
+  if (!t.sim) {
+    const std::size_t n = split_commas(t.can_ifaces).size();
+    if (n == 0 || n > cfg.can.buses.size()) {
+      std::fprintf(stderr, "winchctl %s: --can needs 1..%zu interfaces for the config's buses\n", what,
+                   cfg.can.buses.size());
+      return false;
+    }
+  }
+  return true;
+}
+
+void write_metrics(const DriveTarget& t, const nlohmann::json& j) {
+  if (!t.metrics_path.empty()) write_text_file(t.metrics_path, j.dump(2) + "\n");
+}
+
+// "drive 2 (node 2, bus B)"
+std::string drive_name(const RigConfig& cfg, std::size_t i) {
+  const DriveConfig& d = cfg.can.drives[i];
+  return "drive " + std::to_string(i) + " (node " + std::to_string(d.node_id) + ", bus " + cfg.can.buses[d.bus].name +
+         ")";
+}
+
+}  // namespace
+
+std::optional<std::string> configure_refusal(const std::optional<odrive::Heartbeat>& hb,
+                                             const std::optional<odrive::Version>& v,
+                                             const odrive::DriveEndpoints& ep) {
+  if (!hb)
+    return "no heartbeat, so its axis state is unknown: configure-drives writes only to an idle axis (an ODrive "
+           "from 0.6.9 on sends none before it has a node id: docs/commissioning.md)";
+  if (hb->axis_state != odrive::AxisState::kIdle)
+    return "axis in " + std::string(odrive::axis_state_name(hb->axis_state)) +
+           ": configure-drives never writes to an axis that is not idle";
+  if (!v) return "no answer to Get_Version";
+  if (!odrive::version_matches(ep, *v))
+    return "firmware " + fw_of(*v) + " on hardware " + hw_of(*v) + ", but " + ep.source + " is for firmware " +
+           triple(ep.fw[0], ep.fw[1], ep.fw[2]) + " on hardware " + triple(ep.hw[0], ep.hw[1], ep.hw[2]) +
+           ": its endpoint ids would be wrong";
+  return std::nullopt;
+}
+
+// ------------------------------------------------------------------ scan
+
+int run_scan(const RigConfig& cfg, const DriveTarget& t) {
+  if (!target_ok(cfg, t, "scan")) return kExitRefused;
+  DriveLink link(cfg, t);
+  DriveSession& s = link.session();
+  nlohmann::json jbuses = nlohmann::json::array();
+  // Three heartbeat periods: every configured drive is heard.
+  const double listen_s = std::max(0.3, 3.0 * cfg.can.heartbeat_period_s);
+  for (std::size_t bus = 0; bus < link.names().size(); ++bus) {
+    std::vector<std::uint8_t> ask;
+    for (const DriveConfig& d : cfg.can.drives)
+      if (link.bus_of(d.bus) == bus) ask.push_back(d.node_id);
+    const std::vector<NodeReport> found = s.scan(bus, listen_s, ask);
+    std::printf("bus %s: %zu drive(s)\n", link.names()[bus].c_str(), found.size());
+    std::printf("  %-5s %-13s %-9s %-9s %-22s %-23s %s\n", "node", "serial", "hardware", "firmware", "axis state",
+                "errors active/disarm", "rig file");
+    nlohmann::json jnodes = nlohmann::json::array();
+    for (const NodeReport& r : found) {
+      std::string who = "-";
+      for (std::size_t i = 0; i < cfg.can.drives.size(); ++i) {
+        const DriveConfig& d = cfg.can.drives[i];
+        if (link.bus_of(d.bus) != bus || d.node_id != r.node) continue;
+        who = drive_name(cfg, i);
+        if (d.serial_number != 0 && r.serial_number && *r.serial_number != d.serial_number)
+          who += ", but its serial is " + hex(d.serial_number) + " in the rig file";
+      }
+      if (r.node == odrive::kBroadcastNode) who = "no node id yet (configure it: docs/commissioning.md)";
+      if (r.address_answers > 1 && r.node != odrive::kBroadcastNode)
+        who += "; " + std::to_string(r.address_answers) + " drives answer for this node id";
+      const std::string state =
+          r.heartbeat ? std::string(odrive::axis_state_name(r.heartbeat->axis_state)) : "no heartbeat";
+      const std::string errors =
+          r.errors ? "0x" + hex(r.errors->active_errors) + "/0x" + hex(r.errors->disarm_reason) : "-";
+      const std::string node = r.node == odrive::kBroadcastNode ? "0x3F" : std::to_string(r.node);
+      std::printf("  %-5s %-13s %-9s %-9s %-22s %-23s %s\n", node.c_str(),
+                  r.serial_number ? hex(*r.serial_number).c_str() : "-", r.version ? hw_of(*r.version).c_str() : "-",
+                  r.version ? fw_of(*r.version).c_str() : "-", state.c_str(), errors.c_str(), who.c_str());
+      nlohmann::json jn{{"node_id", r.node}, {"rig_file", who}, {"axis_state", state}};
+      jn["serial_number"] = r.serial_number ? nlohmann::json(hex(*r.serial_number)) : nlohmann::json(nullptr);
+      jn["hardware"] = r.version ? nlohmann::json(hw_of(*r.version)) : nlohmann::json(nullptr);
+      jn["firmware"] = r.version ? nlohmann::json(fw_of(*r.version)) : nlohmann::json(nullptr);
+      jn["active_errors"] = r.errors ? nlohmann::json(r.errors->active_errors) : nlohmann::json(nullptr);
+      jn["disarm_reason"] = r.errors ? nlohmann::json(r.errors->disarm_reason) : nlohmann::json(nullptr);
+      jnodes.push_back(jn);
+    }
+    jbuses.push_back({{"name", link.names()[bus]}, {"drives", jnodes}});
+  }
+  write_metrics(t, nlohmann::json{{"buses", jbuses}});
+  return kExitStopped;
+}
+
+// --------------------------------------------------------- configure-drives
+
+int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
+  if (!target_ok(cfg, t, "configure-drives")) return kExitRefused;
+  if (!cfg.drive_endpoints) {
+    std::fprintf(stderr, "winchctl configure-drives: %s: can.endpoints_file is not set: no endpoint ids to write\n",
+                 cfg.source.string().c_str());
+    return kExitRefused;
+  }
+  const odrive::DriveEndpoints& ep = *cfg.drive_endpoints;
+  DriveLink link(cfg, t);
+  DriveSession& s = link.session();
+  nlohmann::json j;
+  std::vector<std::string> refusals;
+  // 1. Who is there and in which state: heartbeats over three periods.
+  s.listen(std::max(0.3, 3.0 * cfg.can.heartbeat_period_s));
+  std::vector<odrive::Version> versions(cfg.can.drives.size());
+  for (std::size_t i = 0; i < cfg.can.drives.size(); ++i) {
+    const DriveConfig& d = cfg.can.drives[i];
+    const std::size_t bus = link.bus_of(d.bus);
+    const auto hb = s.last_heartbeat(bus, d.node_id);
+    // Asked only of an idle axis that is there.
+    const auto v = hb && hb->axis_state == odrive::AxisState::kIdle ? s.version(bus, d.node_id) : std::nullopt;
+    if (const auto why = configure_refusal(hb, v, ep)) {
+      refusals.push_back(drive_name(cfg, i) + ": " + *why);
+      continue;
+    }
+    versions[i] = *v;
+  }
+  if (!refusals.empty()) {
+    for (const std::string& r : refusals) std::fprintf(stderr, "winchctl configure-drives: %s\n", r.c_str());
+    std::fprintf(stderr, "winchctl configure-drives: nothing written\n");
+    j["refused"] = refusals;
+    write_metrics(t, j);
+    return kExitDrivesRefused;
+  }
+  // 2. Write what differs; 3. read everything back.
+  nlohmann::json jdrives = nlohmann::json::array();
+  bool all_agree = true;
+  std::vector<bool> changed(cfg.can.drives.size(), false);
+  for (std::size_t i = 0; i < cfg.can.drives.size(); ++i) {
+    const DriveConfig& d = cfg.can.drives[i];
+    const std::size_t bus = link.bus_of(d.bus);
+    const ExpectedDriveSettings want = expected_drive_settings(cfg.model.drives, cfg.can, i);
+    const bool confirm = confirms_writes(versions[i]);
+    nlohmann::json jw = nlohmann::json::array();
+    std::vector<std::string> problems;
+    for (std::size_t k = 0; k < odrive::kDriveSettingCount; ++k) {
+      const auto setting = static_cast<odrive::DriveSetting>(k);
+      // The node id is the one it answers on.
+      if (!want[k].checked || setting == odrive::DriveSetting::kNodeId) continue;
+      const odrive::EndpointRef& ref = ep.settings[k];
+      const auto before = s.read(bus, d.node_id, ref);
+      if (before && drive_setting_agrees(ref.type, want[k].value, *before)) continue;
+      if (!s.write(bus, d.node_id, ref, want[k].value, confirm)) {
+        problems.push_back(std::string(odrive::endpoint_path(setting)) + ": the write was not confirmed");
+        continue;
+      }
+      changed[i] = true;
+      std::printf("%s: %s (endpoint %u): %s -> %s\n", drive_name(cfg, i).c_str(),
+                  std::string(odrive::endpoint_path(setting)).c_str(), ref.id,
+                  before ? value_text(*before).c_str() : "?", value_text(want[k].value).c_str());
+      jw.push_back({{"endpoint", std::string(odrive::endpoint_path(setting))},
+                    {"id", ref.id},
+                    {"before", before ? nlohmann::json(*before) : nlohmann::json(nullptr)},
+                    {"written", want[k].value}});
+    }
+    for (std::size_t k = 0; k < odrive::kDriveSettingCount; ++k) {
+      if (!want[k].checked || static_cast<odrive::DriveSetting>(k) == odrive::DriveSetting::kNodeId) continue;
+      const odrive::EndpointRef& ref = ep.settings[k];
+      const auto after = s.read(bus, d.node_id, ref);
+      if (after && drive_setting_agrees(ref.type, want[k].value, *after)) continue;
+      problems.push_back(describe(
+          DriveSettingMismatch{i, static_cast<odrive::DriveSetting>(k), ref.id, want[k].value, after}, cfg.can));
+    }
+    for (const std::string& p : problems) std::fprintf(stderr, "winchctl configure-drives: read back: %s\n", p.c_str());
+    all_agree = all_agree && problems.empty();
+    jdrives.push_back({{"drive", i}, {"written", jw}, {"disagree", problems}});
+  }
+  j["drives"] = jdrives;
+  if (!all_agree) {
+    std::fprintf(stderr, "winchctl configure-drives: a setting did not read back as written: nothing saved\n");
+    j["saved"] = false;
+    write_metrics(t, j);
+    return kExitFault;
+  }
+  // 4. Save (the drive reboots), then read once more after the reboot.
+  std::vector<std::size_t> saved;
+  for (std::size_t i = 0; i < cfg.can.drives.size(); ++i) {
+    if (!changed[i]) continue;
+    const DriveConfig& d = cfg.can.drives[i];
+    if (s.call(link.bus_of(d.bus), d.node_id, ep.id(odrive::DriveFunction::kSaveConfiguration))) saved.push_back(i);
+  }
+  if (saved.empty()) {
+    std::printf("every drive already holds the rig file's settings: nothing written, nothing saved\n");
+    j["saved"] = false;
+    write_metrics(t, j);
+    return kExitStopped;
+  }
+  s.listen(SimulatedRig::kRebootTime_s + 3.0 * cfg.can.heartbeat_period_s + 0.2);
+  std::vector<std::string> lost;
+  for (const std::size_t i : saved) {
+    const DriveConfig& d = cfg.can.drives[i];
+    const std::size_t bus = link.bus_of(d.bus);
+    const ExpectedDriveSettings want = expected_drive_settings(cfg.model.drives, cfg.can, i);
+    for (std::size_t k = 0; k < odrive::kDriveSettingCount; ++k) {
+      if (!want[k].checked || static_cast<odrive::DriveSetting>(k) == odrive::DriveSetting::kNodeId) continue;
+      const auto after = s.read(bus, d.node_id, ep.settings[k]);
+      if (after && drive_setting_agrees(ep.settings[k].type, want[k].value, *after)) continue;
+      lost.push_back(describe(
+          DriveSettingMismatch{i, static_cast<odrive::DriveSetting>(k), ep.settings[k].id, want[k].value, after},
+          cfg.can));
+    }
+    std::printf("%s: saved (save_configuration), rebooted, read back\n", drive_name(cfg, i).c_str());
+  }
+  for (const std::string& l : lost)
+    std::fprintf(stderr, "winchctl configure-drives: after the reboot: %s\n", l.c_str());
+  j["saved"] = true;
+  j["after_reboot_disagree"] = lost;
+  write_metrics(t, j);
+  return lost.empty() ? kExitStopped : kExitFault;
+}
+
+}  // namespace cdpr::winchctl
