@@ -1,6 +1,10 @@
 #include "app/outputs.hpp"
 
+#include "hal/sha256.hpp"
+#include "hal/version.hpp"
+
 #include <cstdio>
+#include <fstream>
 #include <sstream>
 
 namespace cdpr::winchctl {
@@ -49,6 +53,39 @@ void make_parent_dirs(const std::string& path) {
   if (!path.empty() && std::filesystem::path(path).has_parent_path())
     std::filesystem::create_directories(std::filesystem::path(path).parent_path());
 }
+namespace {
+
+std::string file_sha256(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return in ? sha256_hex(ss.str()) : std::string();
+}
+
+}  // namespace
+
+void identify(RigConfig& cfg) {
+  cfg.sha256 = file_sha256(cfg.source);
+  if (!cfg.gains_source.empty()) cfg.gains_sha256 = file_sha256(cfg.gains_source);
+}
+
+std::string identity_line(const RigConfig& cfg) {
+  std::string s = std::string("# cdpr-firmware ") + firmware_version() + ", rig " + cfg.source.string() + " sha256 " +
+                  (cfg.sha256.empty() ? "unknown" : cfg.sha256);
+  if (!cfg.gains_source.empty()) s += ", gains " + cfg.gains_source.string() + " sha256 " + cfg.gains_sha256;
+  return s;
+}
+
+std::string identified_header(const RigConfig& cfg, const char* header) { return identity_line(cfg) + "\n" + header; }
+
+void add_identity_json(nlohmann::json& j, const RigConfig& cfg) {
+  j["firmware_version"] = firmware_version();
+  j["rig_file"] = {{"path", cfg.source.string()}, {"sha256", cfg.sha256}};
+  j["gains_file"] = cfg.gains_source.empty()
+                        ? nlohmann::json(nullptr)
+                        : nlohmann::json{{"path", cfg.gains_source.string()}, {"sha256", cfg.gains_sha256}};
+}
+
 void report_drive_check(const std::vector<std::string>& findings, nlohmann::json& j) {
   for (const std::string& f : findings) std::fprintf(stderr, "winchctl: drive check: %s\n", f.c_str());
   j["drive_check"] = findings;

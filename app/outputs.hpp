@@ -12,6 +12,7 @@
 #include "firmware/firmware.hpp"
 #include "firmware/loop_timing.hpp"
 #include "firmware/telemetry_log.hpp"
+#include "loader/config.hpp"
 
 namespace cdpr::winchctl {
 
@@ -28,6 +29,17 @@ inline constexpr int kExitDrivesRefused = 3;
   if (final_state == FirmwareState::kStopped) return kExitStopped;
   return fault == FirmwareFault::kDriveCheck ? kExitDrivesRefused : kExitFault;
 }
+
+// The rig file's (and gains file's) SHA-256 into cfg, from the files.
+void identify(RigConfig& cfg);
+// "# cdpr-firmware 0.1.0 (32b7c20), rig config/realistic.yaml sha256 9f2c...,
+// gains config/gains/tuned.yaml sha256 41ab..." (no line end): the first
+// line of every CSV log winchctl writes (readers skip lines starting with #).
+[[nodiscard]] std::string identity_line(const RigConfig& cfg);
+// A CSV header with the identity line before it.
+[[nodiscard]] std::string identified_header(const RigConfig& cfg, const char* header);
+// "firmware_version", "rig_file" {path, sha256}, "gains_file" (or null).
+void add_identity_json(nlohmann::json& j, const RigConfig& cfg);
 
 // BOOT's findings about the drives (describe_drive_check): each on stderr,
 // and as "drive_check" in the metrics JSON.

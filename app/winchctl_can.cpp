@@ -190,8 +190,8 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   std::unique_ptr<TelemetryLog<FirmwareLogRow>> tlog;
   if (!main_log.empty()) {
     make_parent_dirs(main_log);
-    tlog = std::make_unique<TelemetryLog<FirmwareLogRow>>(main_log, firmware_log_header(), &write_firmware_log_row,
-                                                          kLogRingRows);
+    tlog = std::make_unique<TelemetryLog<FirmwareLogRow>>(main_log, identified_header(cfg, firmware_log_header()),
+                                                          &write_firmware_log_row, kLogRingRows);
   }
   MonotonicClock clock;
   LogHistogram rx_to_tx_us(kLatencyUnit_us);  // fixed memory, whatever the run's length
@@ -219,6 +219,7 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   const TelemetryLogStats log_stats = tlog ? tlog->close() : TelemetryLogStats{};
   const TelemetryLogStats candump_stats = w.recorder ? w.recorder->close() : TelemetryLogStats{};
   nlohmann::json j = can_json(fw, sc, fs, loop, rx_to_tx_us, w, elapsed_s);
+  add_identity_json(j, cfg);
   report_drive_check(describe_drive_check(fw.drive_check(), cfg.can), j);
   if (tlog) {
     warn_incomplete("log", main_log, log_stats);

@@ -116,7 +116,8 @@ bool target_ok(const RigConfig& cfg, const DriveTarget& t, const char* what) {
   return true;
 }
 
-void write_metrics(const DriveTarget& t, const nlohmann::json& j) {
+void write_metrics(const RigConfig& cfg, const DriveTarget& t, nlohmann::json j) {
+  add_identity_json(j, cfg);
   if (!t.metrics_path.empty()) write_text_file(t.metrics_path, j.dump(2) + "\n");
 }
 
@@ -194,7 +195,7 @@ int run_scan(const RigConfig& cfg, const DriveTarget& t) {
     }
     jbuses.push_back({{"name", link.names()[bus]}, {"drives", jnodes}});
   }
-  write_metrics(t, nlohmann::json{{"buses", jbuses}});
+  write_metrics(cfg, t, nlohmann::json{{"buses", jbuses}});
   return kExitStopped;
 }
 
@@ -231,7 +232,7 @@ int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
     for (const std::string& r : refusals) std::fprintf(stderr, "winchctl configure-drives: %s\n", r.c_str());
     std::fprintf(stderr, "winchctl configure-drives: nothing written\n");
     j["refused"] = refusals;
-    write_metrics(t, j);
+    write_metrics(cfg, t, j);
     return kExitDrivesRefused;
   }
   // 2. Write what differs; 3. read everything back.
@@ -281,7 +282,7 @@ int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
   if (!all_agree) {
     std::fprintf(stderr, "winchctl configure-drives: a setting did not read back as written: nothing saved\n");
     j["saved"] = false;
-    write_metrics(t, j);
+    write_metrics(cfg, t, j);
     return kExitFault;
   }
   // 4. Save (the drive reboots), then read once more after the reboot.
@@ -294,7 +295,7 @@ int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
   if (saved.empty()) {
     std::printf("every drive already holds the rig file's settings: nothing written, nothing saved\n");
     j["saved"] = false;
-    write_metrics(t, j);
+    write_metrics(cfg, t, j);
     return kExitStopped;
   }
   s.listen(SimulatedRig::kRebootTime_s + 3.0 * cfg.can.heartbeat_period_s + 0.2);
@@ -317,7 +318,7 @@ int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
     std::fprintf(stderr, "winchctl configure-drives: after the reboot: %s\n", l.c_str());
   j["saved"] = true;
   j["after_reboot_disagree"] = lost;
-  write_metrics(t, j);
+  write_metrics(cfg, t, j);
   return lost.empty() ? kExitStopped : kExitFault;
 }
 

@@ -102,7 +102,11 @@ int run(Args& a) {
                  a.config_path.c_str());
     return kExitRefused;
   }
-  if (!a.gains_path.empty()) load_gains_file(a.gains_path, cfg.gains);
+  if (!a.gains_path.empty()) {
+    load_gains_file(a.gains_path, cfg.gains);
+    cfg.gains_source = a.gains_path;
+  }
+  identify(cfg);
   if (!a.replay_path.empty()) {
     if (a.sim || !a.candump_path.empty()) {
       std::fprintf(stderr, "winchctl: --replay runs without a bus: not with --sim or --candump\n");
@@ -181,7 +185,8 @@ int main(int argc, char** argv) {
   if (scan->parsed() || configure->parsed()) {
     install_signal_handlers();
     try {
-      const RigConfig cfg = load_rig_config(drives_config);
+      RigConfig cfg = load_rig_config(drives_config);
+      identify(cfg);
       return scan->parsed() ? run_scan(cfg, target) : run_configure_drives(cfg, target);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "winchctl: %s\n", e.what());

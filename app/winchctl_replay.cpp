@@ -25,7 +25,7 @@ int run_replay(const RigConfig& cfg_in, const std::string& log_path, const std::
     make_parent_dirs(out.log_path);
     csv.reset(std::fopen(out.log_path.c_str(), "w"));
     if (!csv) throw std::runtime_error(out.log_path + ": cannot open for writing");
-    std::fprintf(csv.get(), "%s\n", replay_csv_header());
+    std::fprintf(csv.get(), "%s\n", identified_header(cfg, replay_csv_header()).c_str());
   }
   std::FILE* const f = csv.get();
   // A signal ends the replay (no bus, no load) between two rows: the rows

@@ -109,7 +109,7 @@ bool plot(const RigConfig& cfg, const Scenario& sc, const FirmwareSimOptions& op
     FirmwareSimOptions o2 = opt;
     o2.firmware.controller = ControllerKind::kFtsmc;
     o2.wrap_bus = nullptr;  // --candump records the main run only
-    TelemetryLog<SimLogRow> flog(ftsmc_log, sim_log_header(), &write_sim_log_row, kLogRingRows);
+    TelemetryLog<SimLogRow> flog(ftsmc_log, identified_header(cfg, sim_log_header()), &write_sim_log_row, kLogRingRows);
     o2.log_sink = &push_row_waiting<SimLogRow>;
     o2.log_context = &flog;
     o2.realtime = false;
@@ -144,7 +144,8 @@ int run_sim(const RigConfig& cfg, const Scenario& sc, const SimRequest& req, con
   std::unique_ptr<TelemetryLog<SimLogRow>> tlog;
   if (!main_log.empty()) {
     make_parent_dirs(main_log);
-    tlog = std::make_unique<TelemetryLog<SimLogRow>>(main_log, sim_log_header(), &write_sim_log_row, kLogRingRows);
+    tlog = std::make_unique<TelemetryLog<SimLogRow>>(main_log, identified_header(cfg, sim_log_header()),
+                                                     &write_sim_log_row, kLogRingRows);
     opt.log_sink = req.realtime ? &push_row<SimLogRow> : &push_row_waiting<SimLogRow>;
     opt.log_context = tlog.get();
   }
@@ -164,6 +165,7 @@ int run_sim(const RigConfig& cfg, const Scenario& sc, const SimRequest& req, con
   const TelemetryLogStats candump_stats = recorder ? recorder->close() : TelemetryLogStats{};
   print_summary(r, sc, req.realtime);
   nlohmann::json j = sim_json(r, req.realtime);
+  add_identity_json(j, cfg);
   report_drive_check(r.drive_check_findings, j);
   add_signal_json(j, r.aborted);
   if (tlog) {

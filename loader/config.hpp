@@ -27,6 +27,13 @@ class ConfigError : public std::runtime_error {
 
 struct RigConfig {
   std::filesystem::path source;  // file it was loaded from
+  // Filled by winchctl (app/outputs.hpp identify()), empty elsewhere: the
+  // SHA-256 of the file's bytes, and the gains file loaded over the
+  // `controllers:` section with its SHA-256. They head every log and
+  // metrics file.
+  std::string sha256;
+  std::filesystem::path gains_source;
+  std::string gains_sha256;
   RigModel model{};
   ControllerGains gains{};  // defaults, overridden by the `controllers:` section
   SimParams sim{};

@@ -42,7 +42,7 @@ class JoinError(Exception):
 def read_csv(path):
     try:
         with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
+            rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
     except OSError as e:
         raise JoinError(f"{path}: {e.strerror}")
     if not rows:

@@ -179,11 +179,28 @@ class Log:
         return np.column_stack([self.cols[n] for n in names])
 
 
+def _csv_lines(f):
+    """The lines of a log without its leading "#" lines (winchctl's first
+    line names the firmware version and the rig file's SHA-256)."""
+    return (line for line in f if not line.startswith("#"))
+
+
+def _comment_lines(path):
+    """How many "#" lines a log starts with."""
+    n = 0
+    with open(path, newline="", encoding="utf-8-sig") as f:
+        for line in f:
+            if not line.startswith("#"):
+                break
+            n += 1
+    return n
+
+
 def _parse_rows_slow(path, idx):
     """Fallback parser tolerating blank/non-numeric cells (become NaN)."""
     rows = []
     with open(path, newline="", encoding="utf-8-sig") as f:
-        reader = csv.reader(f)
+        reader = csv.reader(_csv_lines(f))
         next(reader, None)
         for lineno, row in enumerate(reader, start=2):
             if not row or all(not c.strip() for c in row):
@@ -202,7 +219,7 @@ def load_log(path, required, label):
     if not os.path.isfile(path):
         raise LogError(f"{path}: no such file")
     with open(path, newline="", encoding="utf-8-sig") as f:
-        header = next(csv.reader(f), None)
+        header = next(csv.reader(_csv_lines(f)), None)
     if not header or all(not h.strip() for h in header):
         raise LogError(f"{path}: file is empty (no header row)")
     names = [h.strip() for h in header]
@@ -218,7 +235,7 @@ def load_log(path, required, label):
     wanted = [c for c in dict.fromkeys(REQUIRED + OPTIONAL) if c in index]
     idx = [index[c] for c in wanted]
     try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=idx,
+        data = np.loadtxt(path, delimiter=",", skiprows=_comment_lines(path) + 1, usecols=idx,
                           ndmin=2, dtype=float, encoding="utf-8-sig")
     except (ValueError, IndexError):
         data = _parse_rows_slow(path, idx)
@@ -250,7 +267,7 @@ def load_log(path, required, label):
 def _text_column(path, i):
     """One column of every data row, as stripped text ("" where missing)."""
     with open(path, newline="", encoding="utf-8-sig") as f:
-        reader = csv.reader(f)
+        reader = csv.reader(_csv_lines(f))
         next(reader, None)
         return [row[i].strip() if len(row) > i else ""
                 for row in reader if row and any(c.strip() for c in row)]
@@ -285,7 +302,7 @@ def ended_early(logs):
 def is_estimate_only(path):
     """True for a firmware log without the true state (real bus)."""
     with open(path, newline="", encoding="utf-8-sig") as f:
-        header = [h.strip() for h in (next(csv.reader(f), None) or [])]
+        header = [h.strip() for h in (next(csv.reader(_csv_lines(f)), None) or [])]
     return "x_m" not in header and "xe_m" in header
 
 

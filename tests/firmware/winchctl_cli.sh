@@ -36,7 +36,7 @@ done
 import csv, json, sys
 d = sys.argv[1]
 m = json.load(open(f"{d}/m.json"))
-rows = list(csv.DictReader(open(f"{d}/log.csv")))
+rows = list(csv.DictReader(line for line in open(f"{d}/log.csv") if not line.startswith("#")))
 ks = [int(r["k"]) for r in rows]
 problems = []
 if m["final_state"] != "STOPPED": problems.append(f"final state {m['final_state']}")
@@ -117,6 +117,14 @@ check "a heavier grab: the metrics JSON carries the hint" test $? -eq 0
   > "$out/stops.txt" 2>&1
 check "paper-smooth at 5 m/s^2: accepted, and the hardest stop's shortfall is printed" \
   grep -q "stop paths: every stop can be flown; the hardest misses" "$out/stops.txt"
+# Every log and metrics file names the firmware and the rig and gains files' SHA-256.
+rig_sha=$(sha256sum config/paper.yaml | cut -c1-64)
+check "the log's first line names the firmware version and the rig file's SHA-256" \
+  grep -q "^# cdpr-firmware .*, rig config/paper.yaml sha256 $rig_sha, gains config/gains/tuned.yaml sha256 " \
+  "$out/paper/log.csv"
+/usr/bin/python3 -c "import json,sys; j=json.load(open('$out/paper/m.json')); sys.exit(j['rig_file']['sha256'] != '$rig_sha' or not j['firmware_version'].startswith('0.'))"
+check "the metrics JSON names the firmware version and the rig file's SHA-256" test $? -eq 0
+
 # BOOT's drive check: a drive left at the ODrive default encoder rate (10 ms)
 # is refused before arming, named with setting, endpoint, expected and got,
 # exit 3 (the drives were asked; nothing moved); a rig file without the

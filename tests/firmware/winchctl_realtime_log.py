@@ -64,6 +64,8 @@ class LogTail:
         data = data[: data.rfind(b"\n") + 1]
         self.offset += len(data)
         for line in data.decode().splitlines():
+            if line.startswith("#"):
+                continue
             if self.header is None:
                 self.header = {name: i for i, name in enumerate(line.split(","))}
             else:
@@ -86,6 +88,8 @@ def read_log(path):
         data = f.read()
     check(data.endswith(b"\n"), f"{path}: the last line is complete (ends with a line end)")
     lines = data.decode().splitlines()
+    check(lines and lines[0].startswith("# cdpr-firmware "), f"{path}: the first line names the firmware and the rig file")
+    lines = [line for line in lines if not line.startswith("#")]
     header = lines[0].split(",")
     col = {name: i for i, name in enumerate(header)}
     rows = [line.split(",") for line in lines[1:]]

@@ -201,8 +201,8 @@ for iface in ("vcan0", "vcan1"):
 if int(open(f"{out}/replay.exit").read()) != 0:
     problems.append("winchctl --replay failed")
 else:
-    rows = list(csv.DictReader(open(f"{out}/replay.csv")))
-    fwrows = list(csv.DictReader(open(f"{out}/fw.csv")))
+    rows = list(csv.DictReader(line for line in open(f"{out}/replay.csv") if not line.startswith("#")))
+    fwrows = list(csv.DictReader(line for line in open(f"{out}/fw.csv") if not line.startswith("#")))
     ts = [float(r["t_s"]) for r in rows]
     # Through PRETENSION (the grab lifts off its support and barely moves)
     # each firmware period's FK against the replay's evaluations around it

@@ -109,7 +109,7 @@ def read_text(path):
 
 def read_csv(path):
     with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+        return list(csv.DictReader(line for line in f if not line.startswith("#")))
 
 
 def need_files(job_dir, names):

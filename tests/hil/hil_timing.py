@@ -57,7 +57,7 @@ def _read(path, names):
     parse, e.g. a cut last line, is left out)."""
     cols = {n: [] for n in names}
     with open(path, newline="") as f:
-        for r in csv.DictReader(f):
+        for r in csv.DictReader(line for line in f if not line.startswith("#")):
             m = _float(r.get("mono_s"))
             if not math.isfinite(m):
                 continue

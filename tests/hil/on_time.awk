@@ -16,7 +16,11 @@
 #            -v SETTLE=4 -v MINFRAC=0.5 -f on_time.awk TRUTH.csv FW.csv
 # Prints "disturbed|on_time EXCURSIONS_FW EXCURSIONS_RIG JUDGED ON_TIME"; exit 0 if disturbed, 1 if not.
 BEGIN { FS = ","; nex = 0; ok = 1 }
-FNR == 1 {
+# winchctl's logs start with a "#" line (firmware version, rig file hash)
+FNR == 1 { header_seen = 0 }
+/^#/ { next }
+!header_seen {
+  header_seen = 1
   file = FILENAME == ARGV[1] ? 1 : 2
   col_m = col_t = col_s = 0
   for (i = 1; i <= NF; i++) {

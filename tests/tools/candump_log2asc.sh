@@ -49,8 +49,8 @@ check "--replay: exit 0" test $? -eq 0
 /usr/bin/python3 - "$out" <<'PY'
 import bisect, csv, sys
 d = sys.argv[1]
-fw = list(csv.DictReader(open(f"{d}/fw.csv")))
-rp = list(csv.DictReader(open(f"{d}/replay.csv")))
+fw = list(csv.DictReader(line for line in open(f"{d}/fw.csv") if not line.startswith("#")))
+rp = list(csv.DictReader(line for line in open(f"{d}/replay.csv") if not line.startswith("#")))
 problems = []
 # BOOT's drive check (SDO reads beside the estimates) can delay an estimate
 # by half a period, and the replay then evaluates the set without it: a few
