@@ -14,6 +14,9 @@ std::optional<std::array<DriveIdentity, kNumCables>> emulated_drive_identities(c
   for (std::size_t i = 0; i < kNumCables; ++i) {
     DriveIdentity& d = out[i];
     d.version = odrive::Version{2, hw[0], hw[1], hw[2], fw[0], fw[1], fw[2], 0};
+    d.bus_voltage_V = sim.bus_voltage_V;
+    d.fet_C = sim.fet_temperature_C;
+    d.motor_C = sim.motor_temperature_C;
     d.serial_number = sim.serial_numbers[i] != 0             ? sim.serial_numbers[i]
                       : rig.can.drives[i].serial_number != 0 ? rig.can.drives[i].serial_number
                                                              : made_up_serial_number(i);

@@ -3,6 +3,7 @@
 #include "hal/sha256.hpp"
 #include "hal/version.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -84,6 +85,22 @@ void add_identity_json(nlohmann::json& j, const RigConfig& cfg) {
   j["gains_file"] = cfg.gains_source.empty()
                         ? nlohmann::json(nullptr)
                         : nlohmann::json{{"path", cfg.gains_source.string()}, {"sha256", cfg.gains_sha256}};
+}
+
+void add_diagnostics_json(nlohmann::json& j, const DiagnosticsSummary& d,
+                          const std::optional<odrive::ErrorStatus>& fault_errors) {
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  nlohmann::json drives = nlohmann::json::array();
+  for (std::size_t i = 0; i < d.max_motor_C.size(); ++i)
+    drives.push_back({{"max_motor_C", num(d.max_motor_C[i])},
+                      {"max_fet_C", num(d.max_fet_C[i])},
+                      {"min_bus_V", num(d.min_bus_V[i])},
+                      {"max_bus_V", num(d.max_bus_V[i])},
+                      {"max_bus_A", num(d.max_bus_A[i])},
+                      {"max_electrical_W", num(d.max_electrical_W[i])}});
+  j["drives"] = drives;
+  j["fault_active_errors"] = fault_errors ? nlohmann::json(fault_errors->active_errors) : nlohmann::json(nullptr);
+  j["fault_disarm_reason"] = fault_errors ? nlohmann::json(fault_errors->disarm_reason) : nlohmann::json(nullptr);
 }
 
 void report_drive_check(const std::vector<std::string>& findings, nlohmann::json& j) {

@@ -41,6 +41,12 @@ void identify(RigConfig& cfg);
 // "firmware_version", "rig_file" {path, sha256}, "gains_file" (or null).
 void add_identity_json(nlohmann::json& j, const RigConfig& cfg);
 
+// The drives' diagnostics over the run and, after a drive fault, the fault
+// drive's own account (Get_Error): "drives" [{max_motor_C, ...}],
+// "fault_active_errors", "fault_disarm_reason" (null when not answered).
+void add_diagnostics_json(nlohmann::json& j, const DiagnosticsSummary& d,
+                          const std::optional<odrive::ErrorStatus>& fault_errors);
+
 // BOOT's findings about the drives (describe_drive_check): each on stderr,
 // and as "drive_check" in the metrics JSON.
 void report_drive_check(const std::vector<std::string>& findings, nlohmann::json& j);

@@ -34,6 +34,7 @@ class FirmwareSimRun {
   };
 
   [[nodiscard]] bool stall_due(std::int64_t deadline_ns) const noexcept;
+  void answer_requests(std::int64_t next_deadline_ns);
   void step_rig_through_stall(std::int64_t deadline_ns);
   void apply_firmware_side_faults(double since_start_s, bool& overran);
   // Records the period (metrics, log, bus marks); false: the run diverged.
@@ -105,6 +106,23 @@ FirmwareSimRun::FirmwareSimRun(const RigConfig& config, const Scenario& sc, cons
   marks_.resize(wires_.size());
 }
 
+// The drives answer a request within their CAN handler, microseconds after
+// it arrives, not with the next period's cyclic messages: until the next
+// deadline the rig takes in what arrived every 100 us and answers (on the
+// virtual clock; paced by the real one, once, a quarter period on).
+void FirmwareSimRun::answer_requests(std::int64_t next_deadline_ns) {
+  constexpr std::int64_t kPoll_ns = 100'000;
+  if (opt_.realtime) {
+    clock_.sleep_until(clock_.now_ns() + dt_ns_ / 4);
+    rig_->respond(clock_.now_ns());
+    return;
+  }
+  for (std::int64_t t = clock_.now_ns() + kPoll_ns; t < next_deadline_ns; t += kPoll_ns) {
+    clock_.sleep_until(t);
+    rig_->respond(t);
+  }
+}
+
 bool FirmwareSimRun::stall_due(std::int64_t deadline_ns) const noexcept {
   const FirmwareSideFaults& ff = opt_.firmware_faults;
   return !opt_.realtime && !stalled_ && ff.stall_at_s >= 0.0 && std::isfinite(ff.stall_s) && ff.stall_s > 0.0 &&
@@ -142,7 +160,7 @@ FirmwareSimResult FirmwareSimRun::run() {
   const long max_steps = static_cast<long>(opt_.max_run_s * fs_.rate_hz);
   long end_steps = static_cast<long>(std::llround(std::max(0.0, opt_.after_end_s) * fs_.rate_hz));
   if (opt_.on_loop_begin) opt_.on_loop_begin(opt_.hook_context);
-  for (long k = 0; k < max_steps && (!fw_->finished() || end_steps-- > 0); ++k) {
+  for (long k = 0; k < max_steps && (!fw_->finished() || fw_->observing() || end_steps-- > 0); ++k) {
     const bool stall = stall_due(loop.next_deadline_ns());
     if (stall) step_rig_through_stall(loop.next_deadline_ns());
     const PeriodicLoop::Wake w = loop.wait();
@@ -165,6 +183,7 @@ FirmwareSimResult FirmwareSimRun::run() {
       fw_->request_stop();
     if (opt_.stop_flag != nullptr && opt_.stop_flag->load(std::memory_order_relaxed)) fw_->request_stop();
     fw_->step(p.fw_now_ns, overran);
+    answer_requests(w.deadline_ns + dt_ns_);
     p.after = rig_->truth();
     if (!record(p)) break;
     if (opt_.abort_flag != nullptr && opt_.abort_flag->load(std::memory_order_relaxed) && !fw_->finished()) {
@@ -183,6 +202,7 @@ FirmwareSimResult FirmwareSimRun::run() {
 bool FirmwareSimRun::record(const Period& p) {
   const FirmwareTelemetry& tm = fw_->telemetry();
   if (tm.rx_to_tx_us >= 0.0) rx_to_tx_us_.record(tm.rx_to_tx_us);
+  res_.diagnostics.add(tm.drives);
   // The firmware stepped half-way through the rig's step: compare what it
   // used with the true state at that instant.
   const Vec3 p_mid = 0.5 * (p.before.p_WG_m + p.after.p_WG_m);
@@ -255,6 +275,7 @@ void FirmwareSimRun::finish() {
   res_.fault_reaction_s = fw_->fault_time_s();
   res_.counters = fw_->counters();
   res_.drives_checked = fw_->drive_check().enabled();
+  res_.fault_errors = fw_->fault_errors();
   res_.drive_check_findings = describe_drive_check(fw_->drive_check(), cfg_.can);
   res_.timing.rx_to_tx_us = latency_stats(rx_to_tx_us_);
   for (std::size_t b = 0; b < wires_.size(); ++b) {

@@ -103,9 +103,11 @@ struct FirmwareSimResult {
   double min_z_m = 1e30;           // lowest true height while airborne, outside LANDING/STOPPED
   bool floor_hit = false;          // the grab touched the floor outside LANDING (a fall)
   FirmwareCounters counters{};
-  bool drives_checked = false;                    // BOOT's drive check ran (the rig file names can.endpoints_file)
-  std::vector<std::string> drive_check_findings;  // what it found (describe_drive_check), empty: nothing
-  LoopTiming timing{};                            // meaningful with realtime = true
+  DiagnosticsSummary diagnostics{};                 // the drives' temperatures, bus and powers over the run
+  std::optional<odrive::ErrorStatus> fault_errors;  // the fault drive's Get_Error answer (drive faults)
+  bool drives_checked = false;                      // BOOT's drive check ran (the rig file names can.endpoints_file)
+  std::vector<std::string> drive_check_findings;    // what it found (describe_drive_check), empty: nothing
+  LoopTiming timing{};                              // meaningful with realtime = true
   std::vector<BusReport> buses;
 };
 

@@ -205,12 +205,14 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   const std::int64_t start_ns = clock.now_ns();
   const std::int64_t dt_ns = static_cast<std::int64_t>(std::llround(1e9 / fs.rate_hz));
   PeriodicLoop loop(clock, dt_ns, start_ns + dt_ns, /*record_timing=*/true);
-  for (std::uint64_t k = 0; !fw.finished(); ++k) {
+  DiagnosticsSummary diagnostics;
+  for (std::uint64_t k = 0; !fw.finished() || fw.observing(); ++k) {
     const PeriodicLoop::Wake wake = loop.wait();
     if (g_stop) fw.request_stop();
     fw.step(wake.now_ns, wake.overran());
     const FirmwareTelemetry& tm = fw.telemetry();
     if (tm.rx_to_tx_us >= 0.0) rx_to_tx_us.record(tm.rx_to_tx_us);
+    diagnostics.add(tm.drives);
     if (tlog) (void)tlog->push(make_firmware_log_row(tm, k, wake.now_ns, wake.latency_us));  // a drop is counted
     console.publish(fw);
   }
@@ -220,6 +222,7 @@ int run_on_can(const RigConfig& cfg, const Scenario& sc, const FirmwareSettings&
   const TelemetryLogStats candump_stats = w.recorder ? w.recorder->close() : TelemetryLogStats{};
   nlohmann::json j = can_json(fw, sc, fs, loop, rx_to_tx_us, w, elapsed_s);
   add_identity_json(j, cfg);
+  add_diagnostics_json(j, diagnostics, fw.fault_errors());
   report_drive_check(describe_drive_check(fw.drive_check(), cfg.can), j);
   if (tlog) {
     warn_incomplete("log", main_log, log_stats);

@@ -166,6 +166,7 @@ int run_sim(const RigConfig& cfg, const Scenario& sc, const SimRequest& req, con
   print_summary(r, sc, req.realtime);
   nlohmann::json j = sim_json(r, req.realtime);
   add_identity_json(j, cfg);
+  add_diagnostics_json(j, r.diagnostics, r.fault_errors);
   report_drive_check(r.drive_check_findings, j);
   add_signal_json(j, r.aborted);
   if (tlog) {

@@ -29,11 +29,21 @@ std::vector<BusBudget> bus_budget(const CanConfig& can, double rate_hz, std::spa
                                             : worst_case_frame_bits(odrive::encode(0, odrive::SetInputPos{}));
   const double estimate_bits = worst_case_frame_bits(odrive::encode(0, odrive::EncoderEstimates{}));
   const double heartbeat_bits = worst_case_frame_bits(odrive::encode(0, odrive::Heartbeat{}));
+  // Diagnostics: per drive and diagnostics period three requests (RTR, no
+  // data) and their answers (8 bytes each).
+  const double request_bits = worst_case_frame_bits(odrive::encode(0, odrive::Request{odrive::Cmd::kGetTemperature}));
+  const double diagnostics_bits =
+      can.diagnostics_period_s > 0.0
+          ? (3.0 * request_bits + worst_case_frame_bits(odrive::encode(0, odrive::Temperature{})) +
+             worst_case_frame_bits(odrive::encode(0, odrive::BusVoltageCurrent{})) +
+             worst_case_frame_bits(odrive::encode(0, odrive::Powers{}))) /
+                can.diagnostics_period_s
+          : 0.0;
   for (const DriveConfig& d : can.drives) {
     BusBudget& o = out[iface(d.bus)];
     ++o.drives;
-    o.bits_per_s +=
-        setpoint_bits * rate_hz + estimate_bits / can.encoder_period_s + heartbeat_bits / can.heartbeat_period_s;
+    o.bits_per_s += setpoint_bits * rate_hz + estimate_bits / can.encoder_period_s +
+                    heartbeat_bits / can.heartbeat_period_s + diagnostics_bits;
   }
   for (BusBudget& o : out) o.load = o.bitrate_bps > 0 ? o.bits_per_s / o.bitrate_bps : 0.0;
   return out;

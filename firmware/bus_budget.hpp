@@ -2,7 +2,9 @@
 // Per drive and control period: the command mode's setpoint
 // (Set_Input_Torque: 4 data bytes; Set_Input_Vel, Set_Input_Pos: 8); per
 // encoder period: one Get_Encoder_Estimates (8 bytes); per heartbeat period:
-// one Heartbeat (8 bytes). Each frame counts its worst-case length with bit
+// one Heartbeat (8 bytes); per diagnostics period (can.diagnostics_period_s)
+// three RTR requests and their 8-byte answers (Get_Temperature,
+// Get_Bus_Voltage_Current, Get_Powers). Each frame counts its worst-case length with bit
 // stuffing and interframe space (worst_case_frame_bits: 55 + 10 n bits).
 // Config buses mapped onto the same interface (`--can` with one interface
 // for two buses) add up.

@@ -63,6 +63,8 @@ class DriveIo {
   [[nodiscard]] EncoderReading read_encoders(std::int64_t now_ns) const noexcept;
 
   [[nodiscard]] const std::array<WinchDrive, kNumCables>& drives() const noexcept { return drives_; }
+  // An RTR request for a Get_ message to drive i.
+  void request(std::size_t i, odrive::Cmd what) noexcept { send(drives_[i].bus(), drives_[i].request_frame(what)); }
   // Drive i's answers to the BOOT check's requests since the last take.
   [[nodiscard]] DriveAnswers take_answers(std::size_t i) noexcept { return drives_[i].take_answers(); }
   [[nodiscard]] std::size_t bus_count() const noexcept { return buses_.size(); }

@@ -57,9 +57,38 @@ Firmware::Firmware(const FirmwareConfig& config, std::span<CanBus* const> buses,
       cycle_(config_.model, *controller_, firmware_cycle_settings(settings, config)),
       monitor_(config_, dt_s_, settings.home_residual_tolerance_m, buses.size()),
       check_(config_, dt_s_),
+      heartbeat_timeout_ns_(static_cast<std::int64_t>(std::llround(config.can.heartbeat_timeout_s * 1e9))),
+      diagnostics_slot_ns_(
+          static_cast<std::int64_t>(std::llround(config.can.diagnostics_period_s * 1e9 / (3 * kNumCables)))),
       pretension_(pretension_settings(settings), cycle_.holding_tensions(config_.model.p_WHome).tension_N),
       stops_(trajectory, settings.stop_min_s, landing_pose_m(config_), config_.safety.landing_speed_mps) {
   last_good_p_WG_m_ = config.model.p_WHome;
+}
+
+bool Firmware::observing() const noexcept {
+  if (!finished() || telemetry_.t_s < 0.0) return false;
+  const std::int64_t now_ns = t0_ns_ + static_cast<std::int64_t>(std::llround(telemetry_.t_s * 1e9));
+  return now_ns < observe_until_ns_;
+}
+
+std::optional<odrive::ErrorStatus> Firmware::fault_errors() const noexcept {
+  if (fault_drive_ < 0 || fault_drive_ >= kNumCables) return std::nullopt;
+  const DriveStatus& st = io_.drives()[static_cast<std::size_t>(fault_drive_)].status();
+  if (!st.error_status_seen || st.last_error_status_ns < fault_ns_) return std::nullopt;
+  return odrive::ErrorStatus{st.active_errors, st.disarm_reason};
+}
+
+void Firmware::copy_diagnostics() noexcept {
+  for (std::size_t i = 0; i < kNumCables; ++i) {
+    const DriveStatus& st = io_.drives()[i].status();
+    DriveDiagnostics& d = telemetry_.drives[i];
+    d.fet_C = st.temperature_seen ? st.fet_C : kNaN;
+    d.motor_C = st.temperature_seen ? st.motor_C : kNaN;
+    d.bus_V = st.bus_seen ? st.bus_V : kNaN;
+    d.bus_A = st.bus_seen ? st.bus_A : kNaN;
+    d.electrical_W = st.powers_seen ? st.electrical_W : kNaN;
+    d.mechanical_W = st.powers_seen ? st.mechanical_W : kNaN;
+  }
 }
 
 // ------------------------------------------------------------- commands
@@ -128,11 +157,27 @@ bool Firmware::raised(const FaultVerdict& v, std::int64_t now_ns) noexcept {
   return true;
 }
 
+// The drives are asked for their temperatures, bus voltage and current and
+// powers one request at a time: every drive each of the three once per
+// can.diagnostics_period_s (counted by the bus budget), from ARMING on, in
+// every state that commands the drives. One request (and its answer) per
+// slot: a burst of them would outrank the setpoints of the higher node ids
+// on the bus (a lower CAN id wins) and hold one past the drives' next tick.
+void Firmware::poll_diagnostics(std::int64_t now_ns) noexcept {
+  static constexpr std::array<odrive::Cmd, 3> kAsked = {odrive::Cmd::kGetTemperature,
+                                                        odrive::Cmd::kGetBusVoltageCurrent, odrive::Cmd::kGetPowers};
+  if (diagnostics_slot_ns_ <= 0 || now_ns < next_diagnostics_ns_) return;
+  io_.request(diagnostics_next_ / kAsked.size(), kAsked[diagnostics_next_ % kAsked.size()]);
+  diagnostics_next_ = (diagnostics_next_ + 1) % (kAsked.size() * kNumCables);
+  next_diagnostics_ns_ = std::max(next_diagnostics_ns_ + diagnostics_slot_ns_, now_ns);
+}
+
 // The buses, then the drives (ARMING to LANDING, first in the period).
 bool Firmware::drives_and_buses_ok(std::int64_t now_ns) noexcept {
   if (raised(monitor_.check_buses(io_.read_buses(), now_ns), now_ns)) return false;
   const bool armed = state_ != FirmwareState::kBoot && state_ != FirmwareState::kArming;
-  return !raised(monitor_.check_drives(io_.drives(), armed, now_ns), now_ns);
+  if (raised(monitor_.check_drives(io_.drives(), armed, now_ns), now_ns)) return false;
+  return !(armed && raised(monitor_.check_diagnostics(io_.drives()), now_ns));
 }
 
 // --------------------------------------------------------- the states
@@ -177,8 +222,40 @@ void Firmware::finish(FirmwareState final_state, bool estop, std::int64_t now_ns
   enter(final_state, now_ns);
 }
 
+// The reason of the fault a drive named, from the drive itself: Get_Error
+// (active errors and disarm reason) to it, its answer kept (fault_errors()).
+void Firmware::ask_fault_drive(int drive, std::int64_t now_ns) noexcept {
+  if (drive < 0 || drive >= kNumCables) return;
+  io_.request(static_cast<std::size_t>(drive), odrive::Cmd::kGetError);
+  observe_until_ns_ = std::max(observe_until_ns_, now_ns + kObserve_ns);
+}
+
 void Firmware::fail(FirmwareFault f, int drive, std::uint32_t detail, std::int64_t now_ns) noexcept {
-  if (state_ == FirmwareState::kFault || state_ == FirmwareState::kStopped) return;
+  if (state_ == FirmwareState::kFault || state_ == FirmwareState::kStopped) {
+    // The supply cut on every drive, seen after the first drive's error
+    // ended the run: the record says so.
+    if (f == FirmwareFault::kMotorPowerLost && fault_ == FirmwareFault::kDriveError) {
+      fault_ = f;
+      fault_drive_ = -1;
+    }
+    return;
+  }
+  if (f == FirmwareFault::kMotorPowerLost) {
+    // No drive can hold anything: disarm at once, whatever was under way
+    // (the brakes hold where fitted; without them nothing could).
+    if (fault_ == FirmwareFault::kNone) fault_ns_ = now_ns;
+    fault_ = f;
+    fault_drive_ = -1;
+    fault_detail_ = detail;
+    reaction_ = all_braked() ? FaultReaction::kDisarmOnBrakes : FaultReaction::kDisarm;
+    finish(FirmwareState::kFault, true, now_ns);
+    return;
+  }
+  if (fault_ == FirmwareFault::kNone && (f == FirmwareFault::kDriveError || f == FirmwareFault::kDriveLeftClosedLoop ||
+                                         f == FirmwareFault::kArmingTimeout || f == FirmwareFault::kMotorTemperature))
+    ask_fault_drive(drive, now_ns);
+  if (f == FirmwareFault::kDriveError && odrive::has_error(detail, odrive::ODriveError::kDcBusUnderVoltage))
+    observe_until_ns_ = std::max(observe_until_ns_, now_ns + heartbeat_timeout_ns_);  // the others may follow
   const bool trusted = feedback_trustworthy_after(f);
   if (fault_ != FirmwareFault::kNone) {
     // Already reacting: only a loss of trust changes the reaction (a fault
@@ -436,6 +513,12 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
   io_.receive_all();
   rx_done_ns_ = monotonic_now_ns();
   (void)raised(monitor_.check_overruns(overran), now_ns);  // fail() ignores it once the run is over
+  // The motor supply of every drive cut at once, whatever is under way; after
+  // the run ended on one drive's under-voltage, while still observing().
+  const bool watch_supply =
+      finished() ? now_ns < observe_until_ns_ : state_ != FirmwareState::kBoot && state_ != FirmwareState::kArming;
+  if (watch_supply && fault_ != FirmwareFault::kMotorPowerLost && monitor_.motor_power_lost(io_.drives(), now_ns))
+    fail(FirmwareFault::kMotorPowerLost, -1, 0, now_ns);
 
   const double in_state_s = seconds_between(state_since_ns_, now_ns);
   switch (state_) {
@@ -451,6 +534,8 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
     case FirmwareState::kStopped:
     case FirmwareState::kFault: break;
   }
+  if (state_ != FirmwareState::kBoot && !finished()) poll_diagnostics(now_ns);
+  copy_diagnostics();
   // A period in which a bus refused a frame; a run of them is a fault.
   (void)raised(monitor_.check_send_failures(counters_.send_failures != send_failures_before), now_ns);
   telemetry_.state = state_;

@@ -40,8 +40,11 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -102,6 +105,43 @@ struct FirmwareSettings {
   // Thresholds and reactions are the config's `safety:` section.
 };
 
+// A drive's last diagnostics (firmware/firmware.cpp poll_diagnostics); NaN
+// until the first answer.
+struct DriveDiagnostics {
+  double fet_C = std::numeric_limits<double>::quiet_NaN(), motor_C = std::numeric_limits<double>::quiet_NaN();
+  double bus_V = std::numeric_limits<double>::quiet_NaN(), bus_A = std::numeric_limits<double>::quiet_NaN();
+  double electrical_W = std::numeric_limits<double>::quiet_NaN();
+  double mechanical_W = std::numeric_limits<double>::quiet_NaN();
+};
+
+// The run's extremes of the drives' diagnostics (the metrics JSON): add()
+// every period; O(1), allocation-free (the loop may call it). NaN: never
+// answered.
+struct DiagnosticsSummary {
+  std::array<double, kNumCables> max_motor_C{}, max_fet_C{}, min_bus_V{}, max_bus_V{}, max_bus_A{}, max_electrical_W{};
+  DiagnosticsSummary() noexcept {
+    constexpr double n = std::numeric_limits<double>::quiet_NaN();
+    for (auto* a : {&max_motor_C, &max_fet_C, &min_bus_V, &max_bus_V, &max_bus_A, &max_electrical_W}) a->fill(n);
+  }
+  void add(const std::array<DriveDiagnostics, kNumCables>& d) noexcept {
+    // NaN-aware: a NaN extreme takes the first answered value.
+    const auto hi = [](double& m, double x) {
+      if (!(x <= m)) m = (x == x) ? x : m;
+    };
+    const auto lo = [](double& m, double x) {
+      if (!(x >= m)) m = (x == x) ? x : m;
+    };
+    for (std::size_t i = 0; i < kNumCables; ++i) {
+      hi(max_motor_C[i], d[i].motor_C);
+      hi(max_fet_C[i], d[i].fet_C);
+      lo(min_bus_V[i], d[i].bus_V);
+      hi(max_bus_V[i], d[i].bus_V);
+      hi(max_bus_A[i], std::fabs(d[i].bus_A));
+      hi(max_electrical_W[i], std::fabs(d[i].electrical_W));
+    }
+  }
+};
+
 // One period of the firmware's own view (what it logs on a real bus).
 struct FirmwareTelemetry {
   double t_s = 0.0;            // since the first step
@@ -116,6 +156,7 @@ struct FirmwareTelemetry {
   // the end of draining the feedback frames to the last torque frame handed
   // to the bus. < 0 in periods that sent no torques.
   double rx_to_tx_us = -1.0;
+  std::array<DriveDiagnostics, kNumCables> drives{};
 };
 
 // frames_rx, frames_unclaimed, frames_rejected, send_failures: FrameCounters
@@ -157,6 +198,15 @@ class Firmware {
   [[nodiscard]] bool finished() const noexcept {
     return state_ == FirmwareState::kStopped || state_ == FirmwareState::kFault;
   }
+  // Finished, and still watching for a short while (50 ms, or the heartbeat
+  // timeout after an under-voltage): the fault drive's answer to Get_Error,
+  // and whether every drive lost its supply (the fault then becomes
+  // motor_power_lost). A runner keeps stepping while this holds; nothing is
+  // sent meanwhile.
+  [[nodiscard]] bool observing() const noexcept;
+  // The fault drive's own account after a drive fault (Get_Error, asked at
+  // the fault): active errors and disarm reason; nothing until it answered.
+  [[nodiscard]] std::optional<odrive::ErrorStatus> fault_errors() const noexcept;
   [[nodiscard]] const FirmwareTelemetry& telemetry() const noexcept { return telemetry_; }
   [[nodiscard]] const FirmwareCounters& counters() const noexcept { return counters_; }
   [[nodiscard]] const WinchDrive& drive(int i) const noexcept { return io_.drives()[static_cast<std::size_t>(i)]; }
@@ -171,6 +221,9 @@ class Firmware {
   void send_control(std::int64_t now_ns) noexcept;  // the cycle's output, the control states
   void set_drive_mode(odrive::ControlMode mode) noexcept;
   void open_loop(const Vec4& tension_N) noexcept;
+  void poll_diagnostics(std::int64_t now_ns) noexcept;
+  void copy_diagnostics() noexcept;
+  void ask_fault_drive(int drive, std::int64_t now_ns) noexcept;
   [[nodiscard]] bool all_braked() const noexcept;
 
   // The state machine: one handler per state (step() dispatches).
@@ -202,6 +255,13 @@ class Firmware {
   ControlCycle cycle_;
   SafetyMonitor monitor_;
   DriveCheck check_;
+  static constexpr std::int64_t kObserve_ns = 50'000'000;  // after a drive fault: its Get_Error answer
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  std::int64_t heartbeat_timeout_ns_;
+  std::int64_t diagnostics_slot_ns_;  // can.diagnostics_period_s / (3 kNumCables), 0: off
+  std::int64_t next_diagnostics_ns_ = 0;
+  std::size_t diagnostics_next_ = 0;  // drive * 3 + which of the three
+  std::int64_t observe_until_ns_ = 0;
   PretensionCheck pretension_;
   // HOLDING's and FAULT_HOLD's reference (along the path from TRACKING,
   // straight from a stop under way) and LANDING's.

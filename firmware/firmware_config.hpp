@@ -47,6 +47,13 @@ struct SafetyConfig {
   int overrun_periods = 20;            // consecutive loop overruns: FAULT
   double fk_residual_max_m = 5e-3;     // lengths that do not meet in one point by more than this ...
   double fk_residual_s = 0.1;          // ... for this long (a slipping drum, a wrong length): FAULT
+  // A drive's motor above this (Get_Temperature): FAULT motor_temperature,
+  // landed while the drive still gives torque. Infinite: no limit.
+  double motor_temperature_max_C = 1e30;
+  // Every drive's bus voltage below this at once (Get_Bus_Voltage_Current),
+  // or every drive reporting DC_BUS_UNDER_VOLTAGE: the motor supply is cut
+  // (an emergency-stop chain): FAULT motor_power_lost. 0: by the bits only.
+  double bus_voltage_min_V = 0.0;
 };
 
 // How the control cycle estimates the grab's state on this rig (config

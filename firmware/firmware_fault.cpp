@@ -24,6 +24,8 @@ std::string_view firmware_fault_name(FirmwareFault f) noexcept {
     case FirmwareFault::kFkResidual: return "fk_residual";
     case FirmwareFault::kSetpointRange: return "setpoint_range";
     case FirmwareFault::kDriveCheck: return "drive_check";
+    case FirmwareFault::kMotorTemperature: return "motor_temperature";
+    case FirmwareFault::kMotorPowerLost: return "motor_power_lost";
   }
   return "unknown";
 }
@@ -34,6 +36,13 @@ std::string_view firmware_fault_hint(FirmwareFault f) noexcept {
       return "a drive sent no heartbeat or encoder estimate: check its power, its CAN wiring and termination, and "
              "that can.drives names its node id and bus";
     case FirmwareFault::kArmingTimeout: return "a drive did not enter closed loop: read its error bits (odrivetool)";
+    case FirmwareFault::kMotorPowerLost:
+      return "every drive lost its motor supply at once: an emergency-stop chain, a contactor or the supply; the "
+             "drives "
+             "could hold nothing, so they were disarmed at once (the brakes hold where fitted)";
+    case FirmwareFault::kMotorTemperature:
+      return "a motor ran above safety.motor_temperature_max_C: let it cool; check the duty (the payload, the "
+             "trajectory) and the motor's cooling";
     case FirmwareFault::kDriveCheck:
       return "a drive is not what the rig file says (its firmware, node id, serial number or settings; each finding "
              "is listed): `winchctl configure-drives` writes the rig file's settings to the drives";
@@ -67,7 +76,8 @@ bool feedback_trustworthy_after(FirmwareFault f) noexcept {
     case FirmwareFault::kTensionInfeasible:
     case FirmwareFault::kWorkspace:
     case FirmwareFault::kSpeedLimit:
-    case FirmwareFault::kSetpointRange:  // the reaction runs in torque mode
+    case FirmwareFault::kSetpointRange:     // the reaction runs in torque mode
+    case FirmwareFault::kMotorTemperature:  // landed while the drive still gives torque
     case FirmwareFault::kNone: return true;
     default: return false;  // a drive, a bus, the encoders or the geometry cannot be believed
   }

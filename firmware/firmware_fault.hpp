@@ -31,6 +31,8 @@ enum class FirmwareFault : std::uint16_t {
   kFkResidual = 17,          // the lengths stopped meeting in one point (drum slip, wrong length)
   kSetpointRange = 18,       // a drive-loop setpoint or feed-forward did not fit its message (never wrapped)
   kDriveCheck = 19,          // BOOT: a drive's identity, firmware or settings are not the rig file's (nothing armed)
+  kMotorTemperature = 20,    // a drive's motor above safety.motor_temperature_max_C (Get_Temperature)
+  kMotorPowerLost = 21,      // every drive's motor supply gone at once (an emergency-stop chain)
 };
 
 // How a fault is met (docs/safety.md). Numbered, stable.

@@ -46,6 +46,15 @@ FirmwareLogRow make_firmware_log_row(const FirmwareTelemetry& tm, std::uint64_t 
   r.overran = tm.overran;
   r.wake_us = wake_us;
   r.rx_to_tx_us = tm.rx_to_tx_us;
+  for (std::size_t i = 0; i < 4; ++i) {
+    const DriveDiagnostics& d = tm.drives[i];
+    r.fet_C[i] = d.fet_C;
+    r.motor_C[i] = d.motor_C;
+    r.bus_V[i] = d.bus_V;
+    r.bus_A[i] = d.bus_A;
+    r.electrical_W[i] = d.electrical_W;
+    r.mechanical_W[i] = d.mechanical_W;
+  }
   return r;
 }
 
@@ -55,7 +64,9 @@ constexpr const char* kFirmwareHeaderHead =
     "k,mono_s,fw_t_s,t_s,state,fault,xd_m,yd_m,zd_m,vxd_mps,vyd_mps,vzd_mps,xe_m,ye_m,ze_m,"
     "vxe_mps,vye_mps,vze_mps,dhx_N,dhy_N,dhz_N,T1_N,T2_N,T3_N,T4_N";
 constexpr const char* kFirmwareHeaderTail =
-    "tau1_Nm,tau2_Nm,tau3_Nm,tau4_Nm,L1_m,L2_m,L3_m,L4_m,fk_residual_m,feasible,overran,wake_us,rx_to_tx_us";
+    "tau1_Nm,tau2_Nm,tau3_Nm,tau4_Nm,L1_m,L2_m,L3_m,L4_m,fk_residual_m,feasible,overran,wake_us,rx_to_tx_us,"
+    "fet1_C,fet2_C,fet3_C,fet4_C,motor1_C,motor2_C,motor3_C,motor4_C,bus1_V,bus2_V,bus3_V,bus4_V,"
+    "bus1_A,bus2_A,bus3_A,bus4_A,Pe1_W,Pe2_W,Pe3_W,Pe4_W,Pm1_W,Pm2_W,Pm3_W,Pm4_W";
 
 const char* firmware_log_header() noexcept {
   static const std::string h = std::string(kFirmwareHeaderHead) + "," + kFirmwareHeaderTail;
@@ -84,6 +95,8 @@ void write_firmware_tail(std::FILE* f, const FirmwareLogRow& r) {
   put(f, r.length_m);
   std::fprintf(f, ",%.9g,%d,%d,%.3f,%.3f", r.fk_residual_m, r.tension_feasible ? 1 : 0, r.overran ? 1 : 0, r.wake_us,
                r.rx_to_tx_us);
+  for (const auto* a : {&r.fet_C, &r.motor_C, &r.bus_V, &r.bus_A, &r.electrical_W, &r.mechanical_W})
+    for (double x : *a) std::fprintf(f, ",%.5g", x);
 }
 
 }  // namespace

@@ -38,6 +38,8 @@ struct FirmwareLogRow {
   bool overran = false;
   double wake_us = 0.0;       // wake-up latency of this period (0 on a virtual clock)
   double rx_to_tx_us = -1.0;  // see FirmwareTelemetry
+  // The drives' last diagnostics (DriveDiagnostics; NaN until answered).
+  std::array<double, 4> fet_C{}, motor_C{}, bus_V{}, bus_A{}, electrical_W{}, mechanical_W{};
 };
 
 // The simulated rig's true state at the firmware's period (winchctl --sim).

@@ -26,6 +26,7 @@ SafetyMonitor::SafetyMonitor(const FirmwareConfig& config, double period_s, doub
       heartbeat_timeout_ns_(seconds_to_ns(config.can.heartbeat_timeout_s)),
       bridge_ns_(seconds_to_ns((config.safety.encoder_bridge_cycles + 1) * period_s)),
       error_passive_max_ns_(seconds_to_ns(config.safety.error_passive_max_s)),
+      bus_reading_max_age_ns_(seconds_to_ns(2.0 * config.can.diagnostics_period_s)),
       workspace_lo_m_(config.model.workspace_min_m - Vec3::Constant(config.safety.workspace_margin_m)),
       workspace_hi_m_(config.model.workspace_max_m + Vec3::Constant(config.safety.workspace_margin_m)),
       bus_off_since_ns_(bus_count, 0),
@@ -60,6 +61,30 @@ FaultVerdict SafetyMonitor::check_buses(std::span<const BusReading> buses, std::
     rx_overflow_start_ = rx_overflow;
   }
   if (rx_overflow - rx_overflow_start_ > safety_.rx_overflow_max) return {FirmwareFault::kBusErrors, -1, 0};
+  return {};
+}
+
+bool SafetyMonitor::motor_power_lost(const std::array<WinchDrive, kNumCables>& drives,
+                                     std::int64_t now_ns) const noexcept {
+  for (const WinchDrive& d : drives) {
+    const DriveStatus& st = d.status();
+    const bool bits = odrive::has_error(st.axis_error, odrive::ODriveError::kDcBusUnderVoltage);
+    const bool low = safety_.bus_voltage_min_V > 0.0 && st.bus_seen &&
+                     now_ns - st.last_bus_ns <= bus_reading_max_age_ns_ && st.bus_V < safety_.bus_voltage_min_V;
+    if (!bits && !low) return false;
+  }
+  return true;
+}
+
+FaultVerdict SafetyMonitor::check_diagnostics(const std::array<WinchDrive, kNumCables>& drives) noexcept {
+  if (temperature_reported_) return {};
+  for (int i = 0; i < kNumCables; ++i) {
+    const DriveStatus& st = drives[static_cast<std::size_t>(i)].status();
+    if (st.temperature_seen && st.motor_C > safety_.motor_temperature_max_C) {
+      temperature_reported_ = true;  // once: the reaction (a landing) runs with the motor still hot
+      return {FirmwareFault::kMotorTemperature, i, static_cast<std::uint32_t>(std::lround(st.motor_C))};
+    }
+  }
   return {};
 }
 

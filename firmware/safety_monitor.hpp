@@ -59,6 +59,17 @@ class SafetyMonitor {
   // as detail) and encoder age beyond the bridge (encoder_stale).
   [[nodiscard]] FaultVerdict check_drives(const std::array<WinchDrive, kNumCables>& drives, bool armed,
                                           std::int64_t now_ns) const noexcept;
+  // A drive's motor above safety.motor_temperature_max_C (Get_Temperature),
+  // reported once (motor_temperature): the landing it starts runs with the
+  // motor still hot.
+  [[nodiscard]] FaultVerdict check_diagnostics(const std::array<WinchDrive, kNumCables>& drives) noexcept;
+  // Every drive's motor supply gone at once (an emergency-stop chain): each
+  // reports DC_BUS_UNDER_VOLTAGE, or (safety.bus_voltage_min_V > 0) a bus
+  // voltage below it no older than two diagnostics periods. The firmware
+  // checks it every period from PRETENSION on, and after a drive's
+  // under-voltage ended the run, for the heartbeat timeout.
+  [[nodiscard]] bool motor_power_lost(const std::array<WinchDrive, kNumCables>& drives,
+                                      std::int64_t now_ns) const noexcept;
 
   // The cycle's result of this period: its fault (control), the FK residual
   // timer (fk_residual) and the slack timers (slack_cable, naming the cable)
@@ -82,6 +93,7 @@ class SafetyMonitor {
   std::int64_t heartbeat_timeout_ns_;
   std::int64_t bridge_ns_;  // the encoder bridge: encoder_bridge_cycles + 1 periods
   std::int64_t error_passive_max_ns_;
+  std::int64_t bus_reading_max_age_ns_;   // two diagnostics periods
   Vec3 workspace_lo_m_, workspace_hi_m_;  // the workspace box grown by the margin
 
   int consecutive_overruns_ = 0;
@@ -91,6 +103,7 @@ class SafetyMonitor {
   std::uint64_t rx_overflow_start_ = 0;
   int send_failure_run_ = 0;
   double fk_bad_s_ = 0.0, infeasible_s_ = 0.0;
+  bool temperature_reported_ = false;
   std::array<double, kNumCables> slack_s_{};
 };
 

@@ -43,6 +43,11 @@ struct CanConfig {
   // sensor path's fixed delay): the control cycle predicts the position
   // forward by it (CycleSettings::latency_compensation_s). 0: none.
   double encoder_latency_s = 0.0;
+  // The firmware asks one drive in turn for its temperatures, bus voltage and
+  // current, and powers (Get_Temperature, Get_Bus_Voltage_Current,
+  // Get_Powers; RTR) so that every drive is asked once per this period
+  // (the bus budget counts it). 0: never.
+  double diagnostics_period_s = 0.1;
 };
 
 }  // namespace cdpr

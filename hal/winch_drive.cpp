@@ -40,6 +40,26 @@ bool WinchDrive::handle(std::size_t bus, const odrive::Decoded& d, std::int64_t 
     ++status_.frames_used;
   } else if (const auto* err = std::get_if<odrive::ErrorStatus>(&d.msg)) {
     status_.axis_error = err->active_errors;
+    status_.error_status_seen = true;
+    status_.last_error_status_ns = rx_ns;
+    status_.active_errors = err->active_errors;
+    status_.disarm_reason = err->disarm_reason;
+    ++status_.frames_used;
+  } else if (const auto* t = std::get_if<odrive::Temperature>(&d.msg)) {
+    status_.temperature_seen = true;
+    status_.fet_C = t->fet_C;
+    status_.motor_C = t->motor_C;
+    ++status_.frames_used;
+  } else if (const auto* b = std::get_if<odrive::BusVoltageCurrent>(&d.msg)) {
+    status_.bus_seen = true;
+    status_.last_bus_ns = rx_ns;
+    status_.bus_V = b->voltage_V;
+    status_.bus_A = b->current_A;
+    ++status_.frames_used;
+  } else if (const auto* w = std::get_if<odrive::Powers>(&d.msg)) {
+    status_.powers_seen = true;
+    status_.electrical_W = w->electrical_W;
+    status_.mechanical_W = w->mechanical_W;
     ++status_.frames_used;
   } else if (const auto* v = std::get_if<odrive::Version>(&d.msg)) {
     keep(answers_.versions, answers_.version_count, *v);

@@ -45,6 +45,17 @@ struct DriveStatus {
   double motor_turns_per_s = 0.0;  // vel_estimate
   std::uint64_t frames_used = 0;
   std::uint64_t frames_rejected = 0;  // for this node but bad length / non-finite / bad value / unexpected
+  // Diagnostics (answers to the firmware's low-rate requests; Get_Error also after a fault).
+  bool error_status_seen = false;
+  std::int64_t last_error_status_ns = 0;
+  std::uint32_t active_errors = 0, disarm_reason = 0;  // Get_Error
+  bool temperature_seen = false;
+  double fet_C = 0.0, motor_C = 0.0;  // Get_Temperature
+  bool bus_seen = false;
+  std::int64_t last_bus_ns = 0;
+  double bus_V = 0.0, bus_A = 0.0;  // Get_Bus_Voltage_Current
+  bool powers_seen = false;
+  double electrical_W = 0.0, mechanical_W = 0.0;  // Get_Powers
 };
 
 class WinchDrive {
@@ -80,6 +91,10 @@ class WinchDrive {
   // Frames to send.
   [[nodiscard]] CanFrame version_request_frame() const noexcept {
     return odrive::encode(node_id_, odrive::Request{odrive::Cmd::kGetVersion});
+  }
+  // An RTR request for a Get_ message (Get_Error, Get_Temperature, ...).
+  [[nodiscard]] CanFrame request_frame(odrive::Cmd what) const noexcept {
+    return odrive::encode(node_id_, odrive::Request{what});
   }
   [[nodiscard]] CanFrame sdo_read_frame(std::uint16_t endpoint_id) const noexcept {
     return odrive::encode(node_id_, odrive::RxSdo{odrive::SdoOpcode::kRead, endpoint_id, {}});

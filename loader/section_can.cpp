@@ -129,7 +129,8 @@ void read_can(Reader& r, const YAML::Node& n, const std::string& path, CanConfig
          {"heartbeat_timeout_s", r.num(c.heartbeat_timeout_s, gt(0))},
          {"encoder_period_s", r.num(c.encoder_period_s, gt(0))},
          {"watchdog_timeout_s", r.num(c.watchdog_timeout_s, ge(0))},
-         {"encoder_latency_s", r.num(c.encoder_latency_s, in_cc(0, 0.1))}});
+         {"encoder_latency_s", r.num(c.encoder_latency_s, in_cc(0, 0.1))},
+         {"diagnostics_period_s", r.num(c.diagnostics_period_s, in_cc(0, 60))}});
   check_can(r, c);
 }
 

@@ -43,6 +43,9 @@ void read_sim_drives(Reader& r, const YAML::Node& n, const std::string& path, Si
               r.fail(p, "expected a sequence of 4 serial numbers (A1..A4)", describe(v));
             for (std::size_t i = 0; i < kNumCables; ++i) d.serial_numbers[i] = serial_number(r, v[i], index(p, i));
           }},
+         {"bus_voltage_V", r.num(d.bus_voltage_V, in_cc(0, 100))},
+         {"fet_temperature_C", r.num(d.fet_temperature_C, in_cc(-40, 200))},
+         {"motor_temperature_C", r.num(d.motor_temperature_C, in_cc(-40, 200))},
          {"settings", [&](const YAML::Node& v, const std::string& p) {
             if (!v.IsSequence()) r.fail(p, "expected a sequence of {drive, endpoint, value}", describe(v));
             for (std::size_t i = 0; i < v.size(); ++i) {
@@ -125,6 +128,8 @@ void read_safety(Reader& r, const YAML::Node& n, const std::string& path, Safety
          {"open_loop_hold_s", r.num(s.open_loop_hold_s, ge(0))},
          {"encoder_bridge_cycles", r.integer_into(s.encoder_bridge_cycles, in_cc(0, 10000))},
          {"infeasible_max_s", r.num(s.infeasible_max_s, ge(0))},
+         {"motor_temperature_max_C", r.num(s.motor_temperature_max_C, gt(0))},
+         {"bus_voltage_min_V", r.num(s.bus_voltage_min_V, in_cc(0, 100))},
          {"workspace_margin_m", r.num(s.workspace_margin_m, ge(0))},
          {"speed_margin", r.num(s.speed_margin, ge(1))},
          {"slack_rate_mps", r.num(s.slack_rate_mps, gt(0))},

@@ -31,6 +31,8 @@ constexpr std::uint8_t result(ProcedureResult r) noexcept { return static_cast<s
     case Cmd::kGetTorques: return 3;
     case Cmd::kGetVersion: return 4;
     case Cmd::kAddress: return 5;
+    case Cmd::kGetTemperature: return 6;
+    case Cmd::kGetPowers: return 7;
     default: return -1;
   }
 }
@@ -114,7 +116,9 @@ void OdriveAxis::call(std::size_t function, std::int64_t now_ns) noexcept {
       start_reboot(now_ns);
       return;
     case odrive::DriveFunction::kReboot: start_reboot(now_ns); return;
-    case odrive::DriveFunction::kClearErrors: st_.active_errors = 0; return;
+    case odrive::DriveFunction::kClearErrors:
+      st_.active_errors = power_cut_ ? bits(ODriveError::kDcBusUnderVoltage) : 0u;
+      return;
   }
 }
 
@@ -228,9 +232,15 @@ bool OdriveAxis::apply(const odrive::Decoded& d, std::int64_t now_ns) noexcept {
     set_control_mode(m->control_mode);
     if (!mode_runs() && closed_loop()) disarm(bits(ODriveError::kBadConfig));
   } else if (std::holds_alternative<odrive::Estop>(d.msg)) {
-    disarm(bits(ODriveError::kEstopRequested));
+    // An axis already idle is not disarmed again: its disarm reason stays
+    // the last disarm's (a drive that disarmed itself keeps saying why).
+    if (closed_loop()) {
+      disarm(bits(ODriveError::kEstopRequested));
+    } else {
+      st_.active_errors |= bits(ODriveError::kEstopRequested);
+    }
   } else if (std::holds_alternative<odrive::ClearErrors>(d.msg)) {
-    st_.active_errors = 0;
+    st_.active_errors = power_cut_ ? bits(ODriveError::kDcBusUnderVoltage) : 0u;
   } else if (const auto* m = std::get_if<odrive::SetLimits>(&d.msg)) {
     st_.velocity_limit_rev_per_s = m->velocity_limit_rev_per_s;
     st_.current_limit_A = m->current_limit_A;
@@ -246,7 +256,7 @@ bool OdriveAxis::apply(const odrive::Decoded& d, std::int64_t now_ns) noexcept {
   } else if (const auto* m = std::get_if<odrive::Request>(&d.msg)) {
     const int slot = request_slot(m->what);
     if (slot < 0) return false;
-    if (slot >= 4 && !has_identity_) {
+    if ((slot == 4 || slot == 5) && !has_identity_) {
       ++c.no_identity;
       return false;
     }
@@ -256,6 +266,16 @@ bool OdriveAxis::apply(const odrive::Decoded& d, std::int64_t now_ns) noexcept {
     return false;  // Heartbeat, estimates, Get_ answers: ODrive -> host messages with our id.
   }
   return true;
+}
+
+void OdriveAxis::cut_motor_power() noexcept {
+  if (power_cut_) return;
+  power_cut_ = true;
+  if (closed_loop()) {
+    disarm(bits(ODriveError::kDcBusUnderVoltage));
+  } else {
+    st_.active_errors |= bits(ODriveError::kDcBusUnderVoltage);
+  }
 }
 
 void OdriveAxis::end_reboot_if_due(std::int64_t now_ns) noexcept {
@@ -281,16 +301,23 @@ CanFrame OdriveAxis::answer(std::size_t slot, double turns_per_s) const noexcept
     case 0: return odrive::encode(node, odrive::ErrorStatus{st_.active_errors, st_.disarm_reason});
     case 1: return odrive::encode(node, odrive::EncoderEstimates{pos_rev_, vel_rev_per_s_});
     case 2: {
-      const double omega_rad_s = 2.0 * std::numbers::pi * turns_per_s;
-      const double current_A = st_.torque_applied_Nm * omega_rad_s / kBusVoltage_V;
-      return odrive::encode(
-          node, odrive::BusVoltageCurrent{static_cast<float>(kBusVoltage_V), static_cast<float>(current_A)});
+      const double volts = has_identity_ ? bus_voltage_V() : kBusVoltage_V;
+      const double power_W = st_.torque_applied_Nm * 2.0 * std::numbers::pi * turns_per_s;
+      const double current_A = volts > 0.0 ? power_W / volts : 0.0;
+      return odrive::encode(node, odrive::BusVoltageCurrent{static_cast<float>(volts), static_cast<float>(current_A)});
     }
     case 3:
       return odrive::encode(
           node, odrive::Torques{static_cast<float>(st_.torque_setpoint_Nm), static_cast<float>(st_.torque_applied_Nm)});
     case 4: return odrive::encode(node, identity_.version);
-    default: return odrive::encode(node, odrive::Address{node, identity_.serial_number, 0});
+    case 5: return odrive::encode(node, odrive::Address{node, identity_.serial_number, 0});
+    case 6:
+      return odrive::encode(
+          node, odrive::Temperature{static_cast<float>(identity_.fet_C), static_cast<float>(identity_.motor_C)});
+    default: {
+      const double power_W = st_.torque_applied_Nm * 2.0 * std::numbers::pi * turns_per_s;
+      return odrive::encode(node, odrive::Powers{static_cast<float>(power_W), static_cast<float>(power_W)});
+    }
   }
 }
 
@@ -308,12 +335,23 @@ std::size_t OdriveAxis::frames_due(std::int64_t now_ns, bool encoder_due, double
     unsolicited_sent_ = true;
     out[n++] = odrive::encode(st_.node_id, odrive::TxSdo{1, {}, 4});
   }
+  return append_answers(turns_per_s, out, n);
+}
+
+std::size_t OdriveAxis::answers_due(double turns_per_s, std::span<CanFrame, kMaxFramesPerStep> out) noexcept {
+  if (st_.rebooting) return 0;
+  return append_answers(turns_per_s, out, 0);
+}
+
+std::size_t OdriveAxis::append_answers(double turns_per_s, std::span<CanFrame, kMaxFramesPerStep> out,
+                                       std::size_t n) noexcept {
   const std::size_t copies = sdo_fault_ == SdoFault::kDuplicateNode ? 2 : 1;
   for (std::size_t slot = 0; slot < pending_.size(); ++slot) {
     for (; pending_[slot] > 0; --pending_[slot]) {
-      if (slot >= 4 && sdo_fault_ == SdoFault::kSilent) continue;
+      const bool identity_answer = slot == 4 || slot == 5;
+      if (identity_answer && sdo_fault_ == SdoFault::kSilent) continue;
       const CanFrame f = answer(slot, turns_per_s);
-      for (std::size_t k = 0; k < (slot >= 4 ? copies : 1); ++k) out[n++] = f;
+      for (std::size_t k = 0; k < (identity_answer ? copies : 1); ++k) out[n++] = f;
       ++st_.counters.rtr_answered;
     }
   }

@@ -33,7 +33,8 @@
 //         forward); Set_Input_Pos: the position, velocity and torque inputs,
 //         the feed-forwards in the drive's scales. Either feeds the
 //         watchdog; non-finite ones are ignored as above.
-//   Estop: IDLE, error ESTOP_REQUESTED (also when already idle).
+//   Estop: IDLE, error ESTOP_REQUESTED (also when already idle; an idle
+//         axis keeps its disarm reason, that of the last disarm).
 //   Clear_Errors: active errors := 0 (disarm_reason is kept: "the reason of
 //         the last disarm"); the state does not change.
 //   Set_Limits: recorded (velocity limit and current soft max), not applied:
@@ -60,10 +61,12 @@
 //         reported as written; the rig keeps the rig file's (the emulation
 //         never moves a drive to another node id or rate).
 //   RTR Get_Error / Get_Encoder_Estimates / Get_Bus_Voltage_Current /
-//         Get_Torques: answered in (d) of the same step (up to 4 answers per
-//         message, node and step). Bus voltage kBusVoltage_V; bus current =
-//         mechanical power / voltage = torque * 2 pi * turn rate / V (no
-//         losses). Torques: target = setpoint, estimate = torque acting (0
+//         Get_Torques / Get_Temperature / Get_Powers: answered in (d) of the
+//         same step (up to 4 answers per message, node and step). Bus
+//         voltage the identity's (kBusVoltage_V without one; 0 with the
+//         motor supply cut); bus current = mechanical power / voltage =
+//         torque * 2 pi * turn rate / V and electrical power = mechanical
+//         (no losses); temperatures the identity's. Torques: target = setpoint, estimate = torque acting (0
 //         unless closed loop; saturated at motor_torque_limit_Nm on the
 //         winch plant, as the plant does).
 //   Disarm (watchdog, estop, BAD_CONFIG, injected error): IDLE, the error
@@ -95,6 +98,9 @@ namespace cdpr {
 // functions the firmware uses (app/emulated_drives.hpp builds it from the
 // rig file).
 struct DriveIdentity {
+  // What it reports to Get_Bus_Voltage_Current and Get_Temperature.
+  double bus_voltage_V = 24.0;
+  double fet_C = 40.0, motor_C = 40.0;
   odrive::Version version{};
   std::uint64_t serial_number = 0;
   std::array<odrive::EndpointRef, odrive::kDriveSettingCount> settings{};
@@ -159,8 +165,9 @@ class OdriveAxis {
   static constexpr double kBusVoltage_V = 24.0;
   static constexpr double kRebootTime_s = 0.5;
   static constexpr std::size_t kMaxAnswersPerStep = 4;  // per message type, node and step
-  static constexpr std::size_t kRequestSlots =
-      6;  // Get_Error, Get_Encoder_Estimates, Get_Bus_Voltage_Current, Get_Torques, Get_Version, Address
+  // Get_Error, Get_Encoder_Estimates, Get_Bus_Voltage_Current, Get_Torques,
+  // Get_Version, Address, Get_Temperature, Get_Powers
+  static constexpr std::size_t kRequestSlots = 8;
   static constexpr std::size_t kMaxSdoAnswersPerStep = 4;
   // A heartbeat, an estimate, an unsolicited TxSdo and every answer (twice
   // under SdoFault::kDuplicateNode).
@@ -185,6 +192,13 @@ class OdriveAxis {
   }
   [[nodiscard]] const DriveIdentity& identity() const noexcept { return identity_; }
   void set_sdo_fault(SdoFault f) noexcept { sdo_fault_ = f; }
+  // Fault injection: the motor supply cut (an emergency-stop chain; the
+  // drive's logic stays powered): the bus reads 0 V, the axis disarms with
+  // DC_BUS_UNDER_VOLTAGE and keeps that error (Clear_Errors does not clear
+  // it) while cut. A motor heated to a temperature (there is no thermal model).
+  void cut_motor_power() noexcept;
+  void set_motor_temperature_C(double c) noexcept { identity_.motor_C = c; }
+  [[nodiscard]] double bus_voltage_V() const noexcept { return power_cut_ ? 0.0 : identity_.bus_voltage_V; }
   // The drive's live position estimate (its PLL), for the mode changes.
   void set_live_estimate(double pos_rev) noexcept { live_pos_rev_ = pos_rev; }
   // What the host has set: the controller's inputs and mode.
@@ -222,6 +236,10 @@ class OdriveAxis {
   // while rebooting.
   [[nodiscard]] std::size_t frames_due(std::int64_t now_ns, bool encoder_due, double turns_per_s,
                                        std::span<CanFrame, kMaxFramesPerStep> out) noexcept;
+  // Only the answers to the requests received (consumed), between two
+  // steps: a drive answers a request as it arrives, not at its next
+  // cyclic message (SimulatedRig::respond). None while rebooting.
+  [[nodiscard]] std::size_t answers_due(double turns_per_s, std::span<CanFrame, kMaxFramesPerStep> out) noexcept;
 
   [[nodiscard]] const AxisStatus& status() const noexcept { return st_; }
   [[nodiscard]] AxisCounters& counters() noexcept { return st_.counters; }
@@ -234,6 +252,8 @@ class OdriveAxis {
   void set_control_mode(odrive::ControlMode mode) noexcept;
   void setpoint_received(std::int64_t now_ns) noexcept;
   [[nodiscard]] CanFrame answer(std::size_t slot, double turns_per_s) const noexcept;
+  [[nodiscard]] std::size_t append_answers(double turns_per_s, std::span<CanFrame, kMaxFramesPerStep> out,
+                                           std::size_t n) noexcept;
   void sdo(const odrive::RxSdo& m, std::int64_t now_ns) noexcept;
   void call(std::size_t function, std::int64_t now_ns) noexcept;
   void queue_sdo_answer(std::uint16_t endpoint_id, double value, odrive::SdoType type) noexcept;
@@ -255,6 +275,7 @@ class OdriveAxis {
   bool has_identity_ = false;
   std::array<double, odrive::kDriveSettingCount> saved_values_{};  // save_configuration's
   SdoFault sdo_fault_ = SdoFault::kNone;
+  bool power_cut_ = false;
   bool unsolicited_sent_ = false;
   std::array<odrive::TxSdo, kMaxSdoAnswersPerStep> sdo_answers_{};
   std::size_t sdo_answer_count_ = 0;

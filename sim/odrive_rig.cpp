@@ -71,6 +71,10 @@ const RigModel& checked(const RigModel& model, const CanConfig& can, std::span<C
           "faults.creep_rate_mps must be finite, within +-1 mm/s");
   check_fault_axis(f.slip_axis, f.slip_at_s, "slip_axis");
   check_fault_axis(f.sdo_fault_axis, 0.0, "sdo_fault_axis");
+  check_fault_axis(f.motor_heating_axis, f.motor_heating_from_s, "motor_heating_axis");
+  require(std::isfinite(f.motor_power_cut_at_s), "faults.motor_power_cut_at_s must be finite");
+  require(std::isfinite(f.motor_heating_C_per_s) && std::abs(f.motor_heating_C_per_s) <= 1e3,
+          "faults.motor_heating_C_per_s must be finite, within +-1000");
   require(static_cast<int>(f.sdo_fault) <= static_cast<int>(SdoFault::kDuplicateNode), "faults.sdo_fault out of range");
   require(
       !f.obstacle.enabled || (std::isfinite(f.obstacle.z_m) && f.obstacle.normal.allFinite() &&
@@ -147,6 +151,8 @@ SimulatedRig::~SimulatedRig() = default;
 
 void SimulatedRig::set_drive_identities(const std::array<DriveIdentity, kNumCables>& identities) noexcept {
   for (std::size_t i = 0; i < kNumCables; ++i) axes_[i].set_identity(identities[i]);
+  if (faults_.motor_heating_axis >= 0)
+    motor_start_C_ = identities[static_cast<std::size_t>(faults_.motor_heating_axis)].motor_C;
 }
 
 void SimulatedRig::set_tension_samples_per_step(int n) {
@@ -435,6 +441,10 @@ void SimulatedRig::inject_faults(double t_s) noexcept {
     const int ii = static_cast<int>(i);
     axes_[i].set_silent(faults_.silent_axis == ii && t_s >= faults_.silent_from_s);
     if (faults_.frozen_encoder_axis == ii && t_s >= faults_.frozen_encoder_at_s) axes_[i].freeze_encoder();
+    if (faults_.motor_power_cut_at_s >= 0.0 && t_s >= faults_.motor_power_cut_at_s) axes_[i].cut_motor_power();
+    if (faults_.motor_heating_axis == ii && t_s >= faults_.motor_heating_from_s)
+      axes_[i].set_motor_temperature_C(motor_start_C_ +
+                                       faults_.motor_heating_C_per_s * (t_s - faults_.motor_heating_from_s));
   }
   if (faults_.slip_axis >= 0 || !faults_.creep_rate_mps.isZero(0.0)) {
     Vec4 slip_m = faults_.creep_rate_mps * t_s;
@@ -491,6 +501,18 @@ bool SimulatedRig::sample_encoders(std::int64_t now_ns) noexcept {
     axes_[i].sample(reported_.motor_turns(ii), reported_.motor_turns_per_s(ii));
   }
   return true;
+}
+
+void SimulatedRig::respond(std::int64_t now_ns) noexcept {
+  if (!started_) return;
+  receive(now_ns);
+  release_delayed(now_ns);
+  const EncoderSample enc = true_encoders();
+  std::array<CanFrame, OdriveAxis::kMaxFramesPerStep> out{};
+  for (std::size_t i = 0; i < kNumCables; ++i) {
+    const std::size_t n = axes_[i].answers_due(enc.motor_turns_per_s(static_cast<int>(i)), out);
+    for (std::size_t k = 0; k < n; ++k) emit(i, out[k], now_ns);
+  }
 }
 
 // (d) Send: the delayed frames that are due, then this step's frames.

@@ -110,9 +110,13 @@ struct RigFaults {
   Vec4 creep_rate_mps = Vec4::Zero();  // |.| <= 1e-3: rope creep, cable i longer by rate_i * t than its drum says
   int slip_axis = -1;                  // 0..3, -1 = off: the rope slips on that drum
   double slip_at_s = 0.0;
-  double slip_m = 0.02;     // |.| <= 1: by this much, at once (positive: paid out)
-  FloorContact obstacle{};  // a plane the firmware does not know of (Plant::set_obstacle), off by default
-  int sdo_fault_axis = -1;  // 0..3, -1 = off: that drive's SDO path misbehaves (OdriveAxis SdoFault)
+  double slip_m = 0.02;                // |.| <= 1: by this much, at once (positive: paid out)
+  FloorContact obstacle{};             // a plane the firmware does not know of (Plant::set_obstacle), off by default
+  int sdo_fault_axis = -1;             // 0..3, -1 = off: that drive's SDO path misbehaves (OdriveAxis SdoFault)
+  double motor_power_cut_at_s = -1.0;  // >= 0: every drive's motor supply cut then (an emergency stop)
+  int motor_heating_axis = -1;         // 0..3, -1 = off: that drive's motor heats ...
+  double motor_heating_from_s = 0.0;   // ... from then ...
+  double motor_heating_C_per_s = 0.0;  // ... at this rate, from sim.drives.motor_temperature_C
   SdoFault sdo_fault = SdoFault::kNone;
   std::uint64_t seed = 0;
 };
@@ -164,6 +168,11 @@ class SimulatedRig {
   }
   [[nodiscard]] bool all_closed_loop() const noexcept;
   [[nodiscard]] bool held() const noexcept { return held_; }
+  // Between two steps: the frames that arrived are taken in and the drives
+  // answer the requests among them at once (as a drive does, within its
+  // CAN handler), not at the next step with the cyclic messages. The plant
+  // does not move. winchctl --sim calls it after each firmware period.
+  void respond(std::int64_t now_ns) noexcept;
   // Start-up: who each drive is (Get_Version, Address, SDO;
   // app/emulated_drives.hpp). Without it the drives answer none of them.
   void set_drive_identities(const std::array<DriveIdentity, kNumCables>& identities) noexcept;
@@ -243,6 +252,7 @@ class SimulatedRig {
   std::size_t delay_count_ = 0;
   std::array<TimedFrame, 64> rx_buf_{};
 
+  double motor_start_C_ = 40.0;  // the heated motor's temperature before the heating fault
   bool started_ = false;
   std::int64_t start_ns_ = 0;
   double time_s_ = 0.0;

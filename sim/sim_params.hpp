@@ -59,6 +59,12 @@ struct SimDrives {
   std::optional<std::array<std::uint8_t, 3>> hardware;     // major, minor, variant; default: the endpoints file's
   std::array<std::uint64_t, kNumCables> serial_numbers{};  // 0: can.drives' serial_number, else one made up per drive
   std::vector<SimDriveSetting> settings;
+  // What they report to Get_Bus_Voltage_Current and Get_Temperature: the
+  // motor supply, and temperatures held constant (the emulation has no
+  // thermal model; RigFaults heats a motor on purpose).
+  double bus_voltage_V = 24.0;
+  double fet_temperature_C = 40.0;
+  double motor_temperature_C = 40.0;
 };
 
 struct SimParams {
