@@ -233,3 +233,13 @@ can:
   # 1 kHz; on the real drives their sample-to-send time, to be identified):
   # the control cycle predicts the position forward by it.
   encoder_latency_s: 0.001
+
+safety:
+  # Lands the grab before a motor gets near ODrive's own thermal limits
+  # (0.5's thermistor current limiter derates from 100 C and gives 0 A at
+  # 120 C, thermistors.hpp); needs the motor thermistor wired.
+  motor_temperature_max_C: 90.0
+  # Every drive's bus below half the 24 V supply (sim.drives.bus_voltage_V)
+  # at once: the motor supply is cut (the emergency-stop chain), not one
+  # drive's fault.
+  bus_voltage_min_V: 12.0
