@@ -48,8 +48,9 @@ class FirmwareSimRun {
   VirtualClock virtual_clock_{0};
   MonotonicClock real_clock_;
   Clock& clock_;
-  std::vector<std::unique_ptr<VirtualBus>> wires_;
-  std::vector<CanBus*> fw_buses_, rig_buses_;
+  SimWires sim_wires_;
+  std::vector<std::unique_ptr<VirtualBus>>& wires_ = sim_wires_.wires;
+  std::vector<CanBus*>& fw_buses_ = sim_wires_.host;
   std::unique_ptr<SimulatedRig> rig_;
   std::unique_ptr<Firmware> fw_;
   double dt_s_;
@@ -80,18 +81,10 @@ FirmwareSimRun::FirmwareSimRun(const RigConfig& config, const Scenario& sc, cons
   // The firmware assumes the grab at the configured home at power-up; in
   // simulation that is where the scenario starts it.
   cfg_.model.p_WHome = sc.p_WG_start_m;
-  for (const CanBusConfig& b : cfg_.can.buses) {
-    VirtualBusConfig vc;
-    vc.name = b.name;
-    vc.bitrate_bps = b.bitrate_bps;
-    vc.endpoints = 2;
-    wires_.push_back(std::make_unique<VirtualBus>(clock_, vc));
-    fw_buses_.push_back(&wires_.back()->endpoint(0));
-    rig_buses_.push_back(&wires_.back()->endpoint(1));
-  }
+  sim_wires_ = make_sim_wires(cfg_.can, clock_);
   RigConfig rig_cfg = opt.rig_config ? *opt.rig_config : cfg_;
   rig_cfg.model.p_WHome = sc.p_WG_start_m;
-  rig_ = std::make_unique<SimulatedRig>(rig_cfg.model, rig_cfg.can, rig_cfg.sim, opt.plant, rig_buses_, opt.faults,
+  rig_ = std::make_unique<SimulatedRig>(rig_cfg.model, rig_cfg.can, rig_cfg.sim, opt.plant, sim_wires_.rig, opt.faults,
                                         sc.disturbance, sc.p_WG_start_m);
   if (const auto ids = emulated_drive_identities(rig_cfg)) rig_->set_drive_identities(*ids);
   rig_->set_tension_samples_per_step(tension_samples_per_period(dt_s_));
@@ -289,6 +282,20 @@ void FirmwareSimRun::finish() {
 }
 
 }  // namespace
+
+SimWires make_sim_wires(const CanConfig& can, Clock& clock) {
+  SimWires w;
+  for (const CanBusConfig& b : can.buses) {
+    VirtualBusConfig vc;
+    vc.name = b.name;
+    vc.bitrate_bps = b.bitrate_bps;
+    vc.endpoints = 2;
+    w.wires.push_back(std::make_unique<VirtualBus>(clock, vc));
+    w.host.push_back(&w.wires.back()->endpoint(0));
+    w.rig.push_back(&w.wires.back()->endpoint(1));
+  }
+  return w;
+}
 
 FirmwareSimResult run_firmware_sim(const RigConfig& config, const Scenario& scenario,
                                    const FirmwareSimOptions& options) {

@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "firmware/firmware_log.hpp"
 #include "firmware/loop_timing.hpp"
 #include "hal/clock.hpp"
+#include "hal/virtual_bus.hpp"
 #include "loader/config.hpp"
 #include "sim/metrics.hpp"
 #include "sim/odrive_rig.hpp"
@@ -110,6 +112,15 @@ struct FirmwareSimResult {
   LoopTiming timing{};                              // meaningful with realtime = true
   std::vector<BusReport> buses;
 };
+
+// One two-ended VirtualBus per config bus on `clock`: end 0 the host's (the
+// firmware, or winchctl scan and configure-drives), end 1 the simulated
+// rig's.
+struct SimWires {
+  std::vector<std::unique_ptr<VirtualBus>> wires;
+  std::vector<CanBus*> host, rig;
+};
+[[nodiscard]] SimWires make_sim_wires(const CanConfig& can, Clock& clock);
 
 // Throws (start-up only) on a bad configuration or scenario.
 // `winchsim run`'s control cycle: the rig file's velocity low-pass and cable

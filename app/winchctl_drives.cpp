@@ -11,6 +11,7 @@
 
 #include "app/emulated_drives.hpp"
 #include "app/outputs.hpp"
+#include "app/sim_run.hpp"
 #include "firmware/drive_session.hpp"
 #include "firmware/drive_settings_check.hpp"
 #include "hal/clock.hpp"
@@ -51,18 +52,13 @@ class DriveLink {
  public:
   DriveLink(const RigConfig& cfg, const DriveTarget& t) {
     if (t.sim) {
-      for (const CanBusConfig& b : cfg.can.buses) {
-        VirtualBusConfig vc;
-        vc.name = b.name;
-        vc.bitrate_bps = b.bitrate_bps;
-        vc.endpoints = 2;
-        wires_.push_back(std::make_unique<VirtualBus>(vclock_, vc));
-        host_.push_back(&wires_.back()->endpoint(0));
-        rig_side_.push_back(&wires_.back()->endpoint(1));
-        names_.push_back(b.name);
+      wires_ = make_sim_wires(cfg.can, vclock_);
+      host_ = wires_.host;
+      for (std::size_t b = 0; b < cfg.can.buses.size(); ++b) {
+        names_.push_back(cfg.can.buses[b].name);
+        session_bus_.push_back(b);
       }
-      for (std::size_t b = 0; b < cfg.can.buses.size(); ++b) session_bus_.push_back(b);
-      rig_ = std::make_unique<SimulatedRig>(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, rig_side_, RigFaults{},
+      rig_ = std::make_unique<SimulatedRig>(cfg.model, cfg.can, cfg.sim, PlantKind::kIdeal, wires_.rig, RigFaults{},
                                             DisturbanceParams{}, cfg.model.p_WHome);
       if (const auto ids = emulated_drive_identities(cfg)) rig_->set_drive_identities(*ids);
       session_ = std::make_unique<DriveSession>(host_, vclock_, [this](std::int64_t until_ns) {
@@ -91,9 +87,9 @@ class DriveLink {
  private:
   VirtualClock vclock_{0};
   MonotonicClock mono_;
-  std::vector<std::unique_ptr<VirtualBus>> wires_;
+  SimWires wires_;
   std::vector<std::unique_ptr<SocketCanBus>> sockets_;
-  std::vector<CanBus*> host_, rig_side_;
+  std::vector<CanBus*> host_;
   std::vector<std::string> names_;
   std::vector<std::size_t> session_bus_;
   std::unique_ptr<SimulatedRig> rig_;

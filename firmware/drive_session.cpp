@@ -69,28 +69,25 @@ std::optional<std::size_t> DriveSession::await(std::size_t since, const Match& m
   }
 }
 
-std::optional<odrive::Version> DriveSession::version(std::size_t bus, std::uint8_t node) {
+// A Get_ message (RTR) and its answer, the same id.
+template <class Answer>
+std::optional<Answer> DriveSession::ask(std::size_t bus, std::uint8_t node, odrive::Cmd what) {
   for (int t = 0; t < settings_.tries; ++t) {
     const std::size_t mark = heard_.size();
-    if (!send(bus, odrive::encode(node, odrive::Request{odrive::Cmd::kGetVersion}))) return std::nullopt;
-    const auto k = await(mark, [&](const HeardFrame& h) {
-      return h.bus == bus && h.decoded.node == node && as<odrive::Version>(h) != nullptr;
-    });
-    if (k) return *as<odrive::Version>(heard_[*k]);
+    if (!send(bus, odrive::encode(node, odrive::Request{what}))) return std::nullopt;
+    const auto k = await(
+        mark, [&](const HeardFrame& h) { return h.bus == bus && h.decoded.node == node && as<Answer>(h) != nullptr; });
+    if (k) return *as<Answer>(heard_[*k]);
   }
   return std::nullopt;
 }
 
+std::optional<odrive::Version> DriveSession::version(std::size_t bus, std::uint8_t node) {
+  return ask<odrive::Version>(bus, node, odrive::Cmd::kGetVersion);
+}
+
 std::optional<odrive::ErrorStatus> DriveSession::errors(std::size_t bus, std::uint8_t node) {
-  for (int t = 0; t < settings_.tries; ++t) {
-    const std::size_t mark = heard_.size();
-    if (!send(bus, odrive::encode(node, odrive::Request{odrive::Cmd::kGetError}))) return std::nullopt;
-    const auto k = await(mark, [&](const HeardFrame& h) {
-      return h.bus == bus && h.decoded.node == node && as<odrive::ErrorStatus>(h) != nullptr;
-    });
-    if (k) return *as<odrive::ErrorStatus>(heard_[*k]);
-  }
-  return std::nullopt;
+  return ask<odrive::ErrorStatus>(bus, node, odrive::Cmd::kGetError);
 }
 
 std::optional<double> DriveSession::read(std::size_t bus, std::uint8_t node, const odrive::EndpointRef& ep) {

@@ -94,6 +94,8 @@ class DriveSession {
   // The index of the first frame heard from `since` on that `match` accepts, waiting up to the timeout.
   template <class Match>
   [[nodiscard]] std::optional<std::size_t> await(std::size_t since, const Match& match);
+  template <class Answer>
+  [[nodiscard]] std::optional<Answer> ask(std::size_t bus, std::uint8_t node, odrive::Cmd what);
 
   std::vector<CanBus*> buses_;
   const Clock& clock_;
