@@ -155,6 +155,7 @@ struct ServeArgs {
   std::string srv_config = "config/paper.yaml", srv_can, srv_plant = "ideal", srv_scenario = "paper-smooth", srv_log;
   double srv_rate = 1000.0, srv_duration = 60.0;
   RigFaults srv_faults;
+  std::string sdo_fault_name;
   void add(CLI::App* srv) {
     srv->add_option("--config", srv_config)->check(CLI::ExistingFile);
     srv->add_option("--can", srv_can, "interfaces for the config's buses, in order: IFACE[,IFACE]")->required();
@@ -177,6 +178,15 @@ struct ServeArgs {
     srv->add_option("--fault-slip-m", srv_faults.slip_m, "length of the slip, m (default 0.02)");
     srv->add_option("--fault-bus-off", srv_faults.bus_off_bus, "bus index that goes bus-off");
     srv->add_option("--fault-bus-off-at", srv_faults.bus_off_at_s, "rig time of the bus-off, s");
+    srv->add_option("--fault-sdo-axis", srv_faults.sdo_fault_axis, "axis 0..3 whose SDO path misbehaves (--fault-sdo)");
+    srv->add_option("--fault-sdo", sdo_fault_name,
+                    "silent | wrong-endpoint | short-frame | unsolicited | duplicate-node (BOOT's drive check)")
+        ->check(CLI::IsMember({"silent", "wrong-endpoint", "short-frame", "unsolicited", "duplicate-node"}));
+    srv->add_option("--fault-power-cut-at", srv_faults.motor_power_cut_at_s,
+                    "rig time every drive's motor supply is cut (an emergency stop), s");
+    srv->add_option("--fault-heating-axis", srv_faults.motor_heating_axis, "axis 0..3 whose motor heats");
+    srv->add_option("--fault-heating-from", srv_faults.motor_heating_from_s, "rig time the heating starts, s");
+    srv->add_option("--fault-heating-rate", srv_faults.motor_heating_C_per_s, "how fast it heats, C/s");
   }
   [[nodiscard]] int exec() const;
 };
@@ -266,6 +276,13 @@ int ServeArgs::exec() const {
   so.duration_s = srv_duration;
   so.disturbance = make_scenario(srv_scenario, cfg.model).disturbance;
   so.faults = srv_faults;
+  if (!sdo_fault_name.empty()) {
+    so.faults.sdo_fault = sdo_fault_name == "silent"           ? SdoFault::kSilent
+                          : sdo_fault_name == "wrong-endpoint" ? SdoFault::kWrongEndpoint
+                          : sdo_fault_name == "short-frame"    ? SdoFault::kShortFrame
+                          : sdo_fault_name == "unsolicited"    ? SdoFault::kUnsolicited
+                                                               : SdoFault::kDuplicateNode;
+  }
   so.truth_log = srv_log;
   so.stop = &g_stop;
   std::signal(SIGINT, on_signal);

@@ -784,7 +784,9 @@ def check_commission(out):
     winchctl scan listed the four drives with their versions and serial
     numbers; winchctl configure-drives wrote exactly those two settings,
     read them back, saved and read them again after the reboot (exit 0);
-    and the next winchctl --can armed, held and stopped (exit 0)."""
+    and the next winchctl --can armed, held and stopped (exit 0). Then, with
+    drive 1 answering SDO for the wrong endpoint (winchsim serve
+    --fault-sdo), winchctl --can refused with exit 3, wrong_endpoint."""
     d = os.path.join(out, "commission")
     show_job(d)
     need_files(d, ["refused.exit", "refused.txt", "refused.json", "scan.exit", "scan.json", "configure.exit",
@@ -821,6 +823,14 @@ def check_commission(out):
     print(f"after: winchctl exit {code}, final state {fw['final_state']}, fault {fw['fault']}")
     p.check(code == 0 and fw["final_state"] == "STOPPED", f"after configure-drives: exit {code}, {fw['final_state']} "
             f"({fw['fault']})")
+    need_files(d, ["sdo.exit", "sdo.json"])
+    code = int(read_text(os.path.join(d, "sdo.exit")))
+    sdo = json.load(open(os.path.join(d, "sdo.json")))
+    print(f"wrong endpoint: winchctl exit {code}, fault {sdo['fault']} drive {sdo['fault_drive']} detail "
+          f"{sdo['fault_detail']}, findings {sdo.get('drive_check')}")
+    p.check(code == 3 and sdo["fault"] == "drive_check" and sdo["fault_drive"] == 1 and sdo["fault_detail"] == 5,
+            f"a drive answering for the wrong endpoint: exit {code}, {sdo['fault']} drive {sdo['fault_drive']} "
+            f"detail {sdo['fault_detail']} (want 3, drive_check, 1, 5 = wrong_endpoint)")
     finish(p, "hil.commission")
 
 

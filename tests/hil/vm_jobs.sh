@@ -19,7 +19,8 @@
 #   commission            a rig whose drive 2 is left at the ODrive default encoder rate (10 ms) and
 #                         drive 3 without the torque-mode velocity limiter: winchctl --can refuses
 #                         to arm (exit 3), winchctl scan lists the four drives, winchctl
-#                         configure-drives writes, reads back and saves, then winchctl --can holds
+#                         configure-drives writes, reads back and saves, then winchctl --can holds;
+#                         then a drive answering SDO for the wrong endpoint: refused (exit 3)
 #
 # A two-process job starts winchctl first and the rig once the firmware's
 # loop runs (BOOT waits up to 3 s for the heartbeats), so that the rig's
@@ -301,6 +302,17 @@ for job in $jobs; do
       kill -TERM "$serve" 2>/dev/null
       wait "$serve"
       echo $? >"$w/serve.exit"
+      # A drive that answers for the wrong endpoint, over the wire.
+      timeout -k 5 60 "$bin/winchsim" serve --config config/paper.yaml --can "$ifaces" --duration 30 \
+        --fault-sdo-axis 1 --fault-sdo wrong-endpoint >"$w/serve_sdo.txt" 2>&1 &
+      serve=$!
+      sleep 1
+      # shellcheck disable=SC2086
+      timeout -k 5 60 "$bin/winchctl" $fw_args --scenario hold --duration 1 --metrics "$w/sdo.json" \
+        >"$w/sdo.txt" 2>&1
+      echo $? >"$w/sdo.exit"
+      kill -TERM "$serve" 2>/dev/null
+      wait "$serve"
       stamp "$w/times.txt" end
       save commission
       echo "job commission done"
