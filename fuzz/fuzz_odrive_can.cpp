@@ -15,7 +15,8 @@
 // * every typed decoder leaves its output untouched unless it returns kOk,
 //   and the one for the frame's command agrees with decode_any;
 // * a frame that decodes re-encodes on the same node to the same id, the
-//   message's DLC and the same payload bits (the codec is bit-exact; only the
+//   message's DLC (a TxSdo its own: 4 + the value bytes that came) and the
+//   same payload bits (the codec is bit-exact; only the
 //   Heartbeat's and the SDOs' reserved bits, ClearErrors' u8-as-bool and the
 //   bytes a short SDO or Address frame lacks, re-encoded as zero, are not
 //   kept), and
@@ -114,9 +115,13 @@ void check_reencode(const CanFrame& f, std::uint8_t node, const M& m, std::uint8
   if constexpr (std::is_same_v<M, Request>) {
     CDPR_FUZZ_CHECK(g.rtr && g.dlc == Request::kDlc);
   } else {
-    CDPR_FUZZ_CHECK(!g.rtr && g.dlc == M::kDlc);
+    // A TxSdo keeps how many value bytes came (its short forms re-encode at
+    // their length); every other message re-encodes at its DLC.
+    std::uint8_t want_dlc = M::kDlc;
+    if constexpr (std::is_same_v<M, TxSdo>) want_dlc = static_cast<std::uint8_t>(4 + m.value_bytes);
+    CDPR_FUZZ_CHECK(!g.rtr && g.dlc == want_dlc);
     for (std::size_t i = 0; i < g.data.size(); ++i) {
-      if (i >= M::kDlc || i >= f.dlc) {
+      if (i >= want_dlc || i >= f.dlc) {
         // Nothing written past the payload; a short form's missing bytes
         // (SDO, Address) decode, and re-encode, as zero.
         CDPR_FUZZ_CHECK(g.data[i] == 0);

@@ -499,6 +499,15 @@ TEST(OdriveDecode, TxSdoFromHandWrittenBytesIgnoresTheReservedBytes) {
   EXPECT_EQ(decode(frame(0x065, {0x00, 0xEF, 0xBE, 0x00}), m), DecodeStatus::kBadLength);
 }
 
+TEST(OdriveDecode, AShortTxSdoReencodesAsTheSameFrame) {
+  // fuzz/corpus/odrive_can/txsdo_short_reencode: node 8, DLC 5.
+  const CanFrame f = frame(0x105, {0x00, 0x00, 0x00, 0x00, 0x00});
+  TxSdo m;
+  ASSERT_EQ(decode(f, m), DecodeStatus::kOk);
+  EXPECT_EQ(m.value_bytes, 1);
+  expect_frame(encode(8, m), 0x105, {0x00, 0x00, 0x00, 0x00, 0x00});
+}
+
 TEST(OdriveEncode, TxSdoWithFewerValueBytesIsAShortFrameOfThatLengthAndOthersAreRefused) {
   expect_frame(encode(3, TxSdo{0x00E8, {0x0A, 0x55, 0x55, 0x55}, 1}), 0x065, {0x00, 0xE8, 0x00, 0x00, 0x0A});
   expect_frame(encode(3, TxSdo{0x00E8, {0x0A, 0x0B, 0x55, 0x55}, 2}), 0x065, {0x00, 0xE8, 0x00, 0x00, 0x0A, 0x0B});
