@@ -48,9 +48,7 @@ class FirmwareSimRun {
   VirtualClock virtual_clock_{0};
   MonotonicClock real_clock_;
   Clock& clock_;
-  SimWires sim_wires_;
-  std::vector<std::unique_ptr<VirtualBus>>& wires_ = sim_wires_.wires;
-  std::vector<CanBus*>& fw_buses_ = sim_wires_.host;
+  SimWires wires_;  // host: the firmware's ends
   std::unique_ptr<SimulatedRig> rig_;
   std::unique_ptr<Firmware> fw_;
   double dt_s_;
@@ -81,22 +79,22 @@ FirmwareSimRun::FirmwareSimRun(const RigConfig& config, const Scenario& sc, cons
   // The firmware assumes the grab at the configured home at power-up; in
   // simulation that is where the scenario starts it.
   cfg_.model.p_WHome = sc.p_WG_start_m;
-  sim_wires_ = make_sim_wires(cfg_.can, clock_);
+  wires_ = make_sim_wires(cfg_.can, clock_);
   RigConfig rig_cfg = opt.rig_config ? *opt.rig_config : cfg_;
   rig_cfg.model.p_WHome = sc.p_WG_start_m;
-  rig_ = std::make_unique<SimulatedRig>(rig_cfg.model, rig_cfg.can, rig_cfg.sim, opt.plant, sim_wires_.rig, opt.faults,
+  rig_ = std::make_unique<SimulatedRig>(rig_cfg.model, rig_cfg.can, rig_cfg.sim, opt.plant, wires_.rig, opt.faults,
                                         sc.disturbance, sc.p_WG_start_m);
   if (const auto ids = emulated_drive_identities(rig_cfg)) rig_->set_drive_identities(*ids);
   rig_->set_tension_samples_per_step(tension_samples_per_period(dt_s_));
-  std::vector<CanBus*> fw_view = fw_buses_;  // what the firmware is given
+  std::vector<CanBus*> fw_view = wires_.host;  // what the firmware is given
   if (opt.wrap_bus != nullptr)
     for (std::size_t b = 0; b < fw_view.size(); ++b)
-      fw_view[b] = opt.wrap_bus(opt.wrap_context, b, *fw_buses_[b], clock_);
+      fw_view[b] = opt.wrap_bus(opt.wrap_context, b, *wires_.host[b], clock_);
   fw_ = std::make_unique<Firmware>(cfg_.firmware(), fw_view, *sc.trajectory, fs_);
   t0_ns_ = clock_.now_ns() + dt_ns_;
   if (opt.keep_log)
     res_.log.reserve(static_cast<std::size_t>((fs_.tracking_duration_s + fs_.hold_s) * fs_.rate_hz) + 8);
-  marks_.resize(wires_.size());
+  marks_.resize(wires_.wires.size());
 }
 
 // The drives answer a request within their CAN handler, microseconds after
@@ -138,11 +136,11 @@ void FirmwareSimRun::step_rig_through_stall(std::int64_t deadline_ns) {
 
 void FirmwareSimRun::apply_firmware_side_faults(double since_start_s, bool& overran) {
   const FirmwareSideFaults& ff = opt_.firmware_faults;
-  if (ff.bus >= 0 && static_cast<std::size_t>(ff.bus) < wires_.size()) {
+  if (ff.bus >= 0 && static_cast<std::size_t>(ff.bus) < wires_.wires.size()) {
     const bool on = since_start_s >= ff.bus_from_s && since_start_s < ff.bus_until_s;
     const BusState want = on ? ff.bus_state : BusState::kErrorActive;
-    if (fw_buses_[static_cast<std::size_t>(ff.bus)]->state() != want)
-      wires_[static_cast<std::size_t>(ff.bus)]->force_state(0, want);
+    if (wires_.host[static_cast<std::size_t>(ff.bus)]->state() != want)
+      wires_.wires[static_cast<std::size_t>(ff.bus)]->force_state(0, want);
   }
   if (ff.overrun_from_s >= 0.0 && since_start_s >= ff.overrun_from_s && since_start_s < ff.overrun_until_s)
     overran = true;
@@ -222,7 +220,7 @@ bool FirmwareSimRun::record(const Period& p) {
   if (fw_->state() == FirmwareState::kTracking && p.prev != FirmwareState::kTracking) {
     res_.boot_to_tracking_s = tm.t_s;
     tracking_seen_ = true;
-    for (std::size_t b = 0; b < wires_.size(); ++b) marks_[b] = wires_[b]->load_mark();
+    for (std::size_t b = 0; b < wires_.wires.size(); ++b) marks_[b] = wires_.wires[b]->load_mark();
   }
   if (!tracking_seen_ || (p.prev != FirmwareState::kTracking && p.prev != FirmwareState::kHolding) ||
       tm.tracking_t_s < 0.0)
@@ -271,12 +269,12 @@ void FirmwareSimRun::finish() {
   res_.fault_errors = fw_->fault_errors();
   res_.drive_check_findings = describe_drive_check(fw_->drive_check(), cfg_.can);
   res_.timing.rx_to_tx_us = latency_stats(rx_to_tx_us_);
-  for (std::size_t b = 0; b < wires_.size(); ++b) {
+  for (std::size_t b = 0; b < wires_.wires.size(); ++b) {
     BusReport r;
     r.name = cfg_.can.buses[b].name;
-    r.bitrate_bps = wires_[b]->bitrate_bps();
-    r.load_measured = tracking_seen_ ? wires_[b]->utilisation_since(marks_[b]) : 0.0;
-    r.firmware_side = fw_buses_[b]->counters();
+    r.bitrate_bps = wires_.wires[b]->bitrate_bps();
+    r.load_measured = tracking_seen_ ? wires_.wires[b]->utilisation_since(marks_[b]) : 0.0;
+    r.firmware_side = wires_.host[b]->counters();
     res_.buses.push_back(r);
   }
 }

@@ -2,9 +2,12 @@
 #include "app/winchctl_drives.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -24,19 +27,6 @@ namespace cdpr::winchctl {
 namespace {
 
 constexpr std::int64_t kSimStep_ns = 1'000'000;
-
-std::string hex(std::uint64_t v) {
-  char buf[24];
-  std::snprintf(buf, sizeof buf, "%llX", static_cast<unsigned long long>(v));
-  return buf;
-}
-
-std::string triple(std::uint8_t a, std::uint8_t b, std::uint8_t c) {
-  return std::to_string(a) + "." + std::to_string(b) + "." + std::to_string(c);
-}
-
-std::string fw_of(const odrive::Version& v) { return triple(v.fw_major, v.fw_minor, v.fw_revision); }
-std::string hw_of(const odrive::Version& v) { return triple(v.hw_major, v.hw_minor, v.hw_variant); }
 
 std::string value_text(double v) {
   char buf[32];
@@ -117,11 +107,25 @@ void write_metrics(const RigConfig& cfg, const DriveTarget& t, nlohmann::json j)
   if (!t.metrics_path.empty()) write_text_file(t.metrics_path, j.dump(2) + "\n");
 }
 
-// "drive 2 (node 2, bus B)"
-std::string drive_name(const RigConfig& cfg, std::size_t i) {
-  const DriveConfig& d = cfg.can.drives[i];
-  return "drive " + std::to_string(i) + " (node " + std::to_string(d.node_id) + ", bus " + cfg.can.buses[d.bus].name +
-         ")";
+// The settings configure-drives writes to drive i: those BOOT checks, but
+// the node id (the one it answers on).
+ExpectedDriveSettings settings_to_write(const RigConfig& cfg, std::size_t i) {
+  ExpectedDriveSettings want = expected_drive_settings(cfg.model.drives, cfg.can, i);
+  want[static_cast<std::size_t>(odrive::DriveSetting::kNodeId)].checked = false;
+  return want;
+}
+
+// Drive i's values of those, read now, against the rig file's: the
+// findings (compare_drive_settings, worded as BOOT's refusal).
+std::vector<std::string> read_back(DriveSession& s, const RigConfig& cfg, std::size_t bus, std::size_t i,
+                                   const ExpectedDriveSettings& want) {
+  const odrive::DriveEndpoints& ep = *cfg.drive_endpoints;
+  std::array<std::optional<double>, odrive::kDriveSettingCount> actual{};
+  for (std::size_t k = 0; k < odrive::kDriveSettingCount; ++k)
+    if (want[k].checked) actual[k] = s.read(bus, cfg.can.drives[i].node_id, ep.settings[k]);
+  std::vector<std::string> out;
+  for (const DriveSettingMismatch& m : compare_drive_settings(i, ep, want, actual)) out.push_back(describe(m, cfg.can));
+  return out;
 }
 
 }  // namespace
@@ -137,8 +141,7 @@ std::optional<std::string> configure_refusal(const std::optional<odrive::Heartbe
            ": configure-drives never writes to an axis that is not idle";
   if (!v) return "no answer to Get_Version";
   if (!odrive::version_matches(ep, *v))
-    return "firmware " + fw_of(*v) + " on hardware " + hw_of(*v) + ", but " + ep.source + " is for firmware " +
-           triple(ep.fw[0], ep.fw[1], ep.fw[2]) + " on hardware " + triple(ep.hw[0], ep.hw[1], ep.hw[2]) +
+    return versions_text(*v) + ", but " + ep.source + " is for " + versions_text(ep) +
            ": its endpoint ids would be wrong";
   return std::nullopt;
 }
@@ -166,9 +169,9 @@ int run_scan(const RigConfig& cfg, const DriveTarget& t) {
       for (std::size_t i = 0; i < cfg.can.drives.size(); ++i) {
         const DriveConfig& d = cfg.can.drives[i];
         if (link.bus_of(d.bus) != bus || d.node_id != r.node) continue;
-        who = drive_name(cfg, i);
+        who = drive_label(i, cfg.can);
         if (d.serial_number != 0 && r.serial_number && *r.serial_number != d.serial_number)
-          who += ", but its serial is " + hex(d.serial_number) + " in the rig file";
+          who += ", but its serial is " + hex_text(d.serial_number) + " in the rig file";
       }
       if (r.node == odrive::kBroadcastNode) who = "no node id yet (configure it: docs/commissioning.md)";
       if (r.address_answers > 1 && r.node != odrive::kBroadcastNode)
@@ -176,15 +179,16 @@ int run_scan(const RigConfig& cfg, const DriveTarget& t) {
       const std::string state =
           r.heartbeat ? std::string(odrive::axis_state_name(r.heartbeat->axis_state)) : "no heartbeat";
       const std::string errors =
-          r.errors ? "0x" + hex(r.errors->active_errors) + "/0x" + hex(r.errors->disarm_reason) : "-";
+          r.errors ? "0x" + hex_text(r.errors->active_errors) + "/0x" + hex_text(r.errors->disarm_reason) : "-";
       const std::string node = r.node == odrive::kBroadcastNode ? "0x3F" : std::to_string(r.node);
       std::printf("  %-5s %-13s %-9s %-9s %-22s %-23s %s\n", node.c_str(),
-                  r.serial_number ? hex(*r.serial_number).c_str() : "-", r.version ? hw_of(*r.version).c_str() : "-",
-                  r.version ? fw_of(*r.version).c_str() : "-", state.c_str(), errors.c_str(), who.c_str());
+                  r.serial_number ? hex_text(*r.serial_number).c_str() : "-",
+                  r.version ? hardware_text(*r.version).c_str() : "-",
+                  r.version ? firmware_text(*r.version).c_str() : "-", state.c_str(), errors.c_str(), who.c_str());
       nlohmann::json jn{{"node_id", r.node}, {"rig_file", who}, {"axis_state", state}};
-      jn["serial_number"] = r.serial_number ? nlohmann::json(hex(*r.serial_number)) : nlohmann::json(nullptr);
-      jn["hardware"] = r.version ? nlohmann::json(hw_of(*r.version)) : nlohmann::json(nullptr);
-      jn["firmware"] = r.version ? nlohmann::json(fw_of(*r.version)) : nlohmann::json(nullptr);
+      jn["serial_number"] = r.serial_number ? nlohmann::json(hex_text(*r.serial_number)) : nlohmann::json(nullptr);
+      jn["hardware"] = r.version ? nlohmann::json(hardware_text(*r.version)) : nlohmann::json(nullptr);
+      jn["firmware"] = r.version ? nlohmann::json(firmware_text(*r.version)) : nlohmann::json(nullptr);
       jn["active_errors"] = r.errors ? nlohmann::json(r.errors->active_errors) : nlohmann::json(nullptr);
       jn["disarm_reason"] = r.errors ? nlohmann::json(r.errors->disarm_reason) : nlohmann::json(nullptr);
       jnodes.push_back(jn);
@@ -219,7 +223,7 @@ int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
     // Asked only of an idle axis that is there.
     const auto v = hb && hb->axis_state == odrive::AxisState::kIdle ? s.version(bus, d.node_id) : std::nullopt;
     if (const auto why = configure_refusal(hb, v, ep)) {
-      refusals.push_back(drive_name(cfg, i) + ": " + *why);
+      refusals.push_back(drive_label(i, cfg.can) + ": " + *why);
       continue;
     }
     versions[i] = *v;
@@ -238,14 +242,13 @@ int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
   for (std::size_t i = 0; i < cfg.can.drives.size(); ++i) {
     const DriveConfig& d = cfg.can.drives[i];
     const std::size_t bus = link.bus_of(d.bus);
-    const ExpectedDriveSettings want = expected_drive_settings(cfg.model.drives, cfg.can, i);
+    const ExpectedDriveSettings want = settings_to_write(cfg, i);
     const bool confirm = confirms_writes(versions[i]);
     nlohmann::json jw = nlohmann::json::array();
     std::vector<std::string> problems;
     for (std::size_t k = 0; k < odrive::kDriveSettingCount; ++k) {
       const auto setting = static_cast<odrive::DriveSetting>(k);
-      // The node id is the one it answers on.
-      if (!want[k].checked || setting == odrive::DriveSetting::kNodeId) continue;
+      if (!want[k].checked) continue;
       const odrive::EndpointRef& ref = ep.settings[k];
       const auto before = s.read(bus, d.node_id, ref);
       if (before && drive_setting_agrees(ref.type, want[k].value, *before)) continue;
@@ -254,7 +257,7 @@ int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
         continue;
       }
       changed[i] = true;
-      std::printf("%s: %s (endpoint %u): %s -> %s\n", drive_name(cfg, i).c_str(),
+      std::printf("%s: %s (endpoint %u): %s -> %s\n", drive_label(i, cfg.can).c_str(),
                   std::string(odrive::endpoint_path(setting)).c_str(), ref.id,
                   before ? value_text(*before).c_str() : "?", value_text(want[k].value).c_str());
       jw.push_back({{"endpoint", std::string(odrive::endpoint_path(setting))},
@@ -262,14 +265,7 @@ int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
                     {"before", before ? nlohmann::json(*before) : nlohmann::json(nullptr)},
                     {"written", want[k].value}});
     }
-    for (std::size_t k = 0; k < odrive::kDriveSettingCount; ++k) {
-      if (!want[k].checked || static_cast<odrive::DriveSetting>(k) == odrive::DriveSetting::kNodeId) continue;
-      const odrive::EndpointRef& ref = ep.settings[k];
-      const auto after = s.read(bus, d.node_id, ref);
-      if (after && drive_setting_agrees(ref.type, want[k].value, *after)) continue;
-      problems.push_back(describe(
-          DriveSettingMismatch{i, static_cast<odrive::DriveSetting>(k), ref.id, want[k].value, after}, cfg.can));
-    }
+    for (std::string& m : read_back(s, cfg, bus, i, want)) problems.push_back(std::move(m));
     for (const std::string& p : problems) std::fprintf(stderr, "winchctl configure-drives: read back: %s\n", p.c_str());
     all_agree = all_agree && problems.empty();
     jdrives.push_back({{"drive", i}, {"written", jw}, {"disagree", problems}});
@@ -297,18 +293,9 @@ int run_configure_drives(const RigConfig& cfg, const DriveTarget& t) {
   s.listen(SimulatedRig::kRebootTime_s + 3.0 * cfg.can.heartbeat_period_s + 0.2);
   std::vector<std::string> lost;
   for (const std::size_t i : saved) {
-    const DriveConfig& d = cfg.can.drives[i];
-    const std::size_t bus = link.bus_of(d.bus);
-    const ExpectedDriveSettings want = expected_drive_settings(cfg.model.drives, cfg.can, i);
-    for (std::size_t k = 0; k < odrive::kDriveSettingCount; ++k) {
-      if (!want[k].checked || static_cast<odrive::DriveSetting>(k) == odrive::DriveSetting::kNodeId) continue;
-      const auto after = s.read(bus, d.node_id, ep.settings[k]);
-      if (after && drive_setting_agrees(ep.settings[k].type, want[k].value, *after)) continue;
-      lost.push_back(describe(
-          DriveSettingMismatch{i, static_cast<odrive::DriveSetting>(k), ep.settings[k].id, want[k].value, after},
-          cfg.can));
-    }
-    std::printf("%s: saved (save_configuration), rebooted, read back\n", drive_name(cfg, i).c_str());
+    for (std::string& m : read_back(s, cfg, link.bus_of(cfg.can.drives[i].bus), i, settings_to_write(cfg, i)))
+      lost.push_back(std::move(m));
+    std::printf("%s: saved (save_configuration), rebooted, read back\n", drive_label(i, cfg.can).c_str());
   }
   for (const std::string& l : lost)
     std::fprintf(stderr, "winchctl configure-drives: after the reboot: %s\n", l.c_str());

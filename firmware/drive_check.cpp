@@ -277,27 +277,6 @@ void DriveCheck::step(DriveIo& io, std::int64_t now_ns) noexcept {
 
 namespace {
 
-std::string drive_name(std::size_t i, const CanConfig& can) {
-  std::string s = "drive " + std::to_string(i);
-  if (i < can.drives.size()) {
-    const DriveConfig& d = can.drives[i];
-    s += " (node " + std::to_string(d.node_id);
-    if (d.bus < can.buses.size()) s += ", bus " + can.buses[d.bus].name;
-    s += ")";
-  }
-  return s;
-}
-
-std::string triple(std::uint8_t a, std::uint8_t b, std::uint8_t c) {
-  return std::to_string(a) + "." + std::to_string(b) + "." + std::to_string(c);
-}
-
-std::string hex_serial(std::uint64_t v) {
-  char buf[24];
-  std::snprintf(buf, sizeof buf, "%llX", static_cast<unsigned long long>(v));
-  return buf;
-}
-
 std::string setting_name(DriveSetting s, std::uint16_t id) {
   return std::string(odrive::endpoint_path(s)) + " (endpoint " + std::to_string(id) + ")";
 }
@@ -310,7 +289,7 @@ std::vector<std::string> describe_drive_check(const DriveCheck& check, const Can
   const odrive::DriveEndpoints& ep = check.endpoints();
   for (std::size_t i = 0; i < kNumCables; ++i) {
     const DriveCheckRecord& r = check.record(i);
-    const std::string who = drive_name(i, can) + ": ";
+    const std::string who = drive_label(i, can) + ": ";
     const std::string asked = setting_name(r.setting, r.asked_endpoint);
     const std::string tries = std::to_string(r.requests) + (r.requests == 1 ? " request" : " requests");
     switch (r.failure) {
@@ -320,10 +299,8 @@ std::vector<std::string> describe_drive_check(const DriveCheck& check, const Can
                       "): a drive without ODrive CANSimple 0.6, or none on this node id and bus");
         break;
       case DriveCheckFailure::kVersionMismatch:
-        out.push_back(who + "firmware " + triple(r.version.fw_major, r.version.fw_minor, r.version.fw_revision) +
-                      " on hardware " + triple(r.version.hw_major, r.version.hw_minor, r.version.hw_variant) +
-                      " (Get_Version), but " + ep.source + " is for firmware " + triple(ep.fw[0], ep.fw[1], ep.fw[2]) +
-                      " on hardware " + triple(ep.hw[0], ep.hw[1], ep.hw[2]) +
+        out.push_back(who + versions_text(r.version) + " (Get_Version), but " + ep.source + " is for " +
+                      versions_text(ep) +
                       ": give can.endpoints_file the flat_endpoints.json of the drive's own release and board");
         break;
       case DriveCheckFailure::kDuplicateNode:
@@ -364,12 +341,12 @@ std::vector<std::string> describe_drive_check(const DriveCheck& check, const Can
         break;
       }
       case DriveCheckFailure::kNoSerial:
-        out.push_back(who + "the rig file records serial number " + hex_serial(can.drives[i].serial_number) +
+        out.push_back(who + "the rig file records serial number " + hex_text(can.drives[i].serial_number) +
                       "; the drive gave none (Address, ODrive firmware 0.6.9 and later)");
         break;
       case DriveCheckFailure::kSerialMismatch:
-        out.push_back(who + "serial number " + hex_serial(r.serial_number) + ", the rig file records " +
-                      hex_serial(can.drives[i].serial_number) +
+        out.push_back(who + "serial number " + hex_text(r.serial_number) + ", the rig file records " +
+                      hex_text(can.drives[i].serial_number) +
                       ": a drive was replaced or two are swapped; check the wiring, then can.drives[" +
                       std::to_string(i) + "].serial_number");
         break;

@@ -2,6 +2,7 @@
 #include "firmware/drive_settings_check.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 
@@ -113,14 +114,44 @@ std::vector<DriveSettingMismatch> compare_drive_settings(
   return out;
 }
 
-std::string describe(const DriveSettingMismatch& m, const CanConfig& can) {
-  std::string s = "drive " + std::to_string(m.drive);
-  if (m.drive < can.drives.size()) {
-    const DriveConfig& d = can.drives[m.drive];
+std::string drive_label(std::size_t drive, const CanConfig& can) {
+  std::string s = "drive " + std::to_string(drive);
+  if (drive < can.drives.size()) {
+    const DriveConfig& d = can.drives[drive];
     s += " (node " + std::to_string(d.node_id);
     if (d.bus < can.buses.size()) s += ", bus " + can.buses[d.bus].name;
     s += ")";
   }
+  return s;
+}
+
+namespace {
+
+std::string triple(std::uint8_t a, std::uint8_t b, std::uint8_t c) {
+  return std::to_string(a) + "." + std::to_string(b) + "." + std::to_string(c);
+}
+
+}  // namespace
+
+std::string firmware_text(const odrive::Version& v) { return triple(v.fw_major, v.fw_minor, v.fw_revision); }
+std::string hardware_text(const odrive::Version& v) { return triple(v.hw_major, v.hw_minor, v.hw_variant); }
+
+std::string versions_text(const odrive::Version& v) {
+  return "firmware " + firmware_text(v) + " on hardware " + hardware_text(v);
+}
+
+std::string versions_text(const odrive::DriveEndpoints& e) {
+  return "firmware " + triple(e.fw[0], e.fw[1], e.fw[2]) + " on hardware " + triple(e.hw[0], e.hw[1], e.hw[2]);
+}
+
+std::string hex_text(std::uint64_t v) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "%llX", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+std::string describe(const DriveSettingMismatch& m, const CanConfig& can) {
+  std::string s = drive_label(m.drive, can);
   s += ": " + std::string(odrive::endpoint_path(m.setting)) + " (endpoint " + std::to_string(m.endpoint_id) +
        "): expected " + number(m.expected) + ", got " + (m.actual ? number(*m.actual) : std::string("no valid answer"));
   return s;

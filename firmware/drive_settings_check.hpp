@@ -72,7 +72,19 @@ struct DriveSettingMismatch {
     std::size_t drive, const odrive::DriveEndpoints& endpoints, const ExpectedDriveSettings& expected,
     const std::array<std::optional<double>, odrive::kDriveSettingCount>& actual);
 
-// "drive 2 (node 2): axis0.config.can.encoder_msg_rate_ms (endpoint 232): expected 1, got 10"
+// "drive 2 (node 2, bus B): axis0.config.can.encoder_msg_rate_ms (endpoint 232): expected 1, got 10"
 [[nodiscard]] std::string describe(const DriveSettingMismatch& m, const CanConfig& can);
+
+// The pieces of every message about a drive (BOOT's refusal, winchctl scan
+// and configure-drives): "drive 2 (node 2, bus B)"; "firmware 0.6.10 on
+// hardware 6.2.0" of a Get_Version answer or of an endpoints file; a
+// number in upper-case hex without a prefix, as odrivetool prints serial
+// numbers ("3868345A3539") and error bits.
+[[nodiscard]] std::string drive_label(std::size_t drive, const CanConfig& can);
+[[nodiscard]] std::string firmware_text(const odrive::Version& v);
+[[nodiscard]] std::string hardware_text(const odrive::Version& v);
+[[nodiscard]] std::string versions_text(const odrive::Version& v);
+[[nodiscard]] std::string versions_text(const odrive::DriveEndpoints& e);
+[[nodiscard]] std::string hex_text(std::uint64_t v);
 
 }  // namespace cdpr

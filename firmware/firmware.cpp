@@ -65,11 +65,7 @@ Firmware::Firmware(const FirmwareConfig& config, std::span<CanBus* const> buses,
   last_good_p_WG_m_ = config.model.p_WHome;
 }
 
-bool Firmware::observing() const noexcept {
-  if (!finished() || telemetry_.t_s < 0.0) return false;
-  const std::int64_t now_ns = t0_ns_ + static_cast<std::int64_t>(std::llround(telemetry_.t_s * 1e9));
-  return now_ns < observe_until_ns_;
-}
+bool Firmware::observing() const noexcept { return finished() && last_step_ns_ < observe_until_ns_; }
 
 std::optional<odrive::ErrorStatus> Firmware::fault_errors() const noexcept {
   if (fault_drive_ < 0 || fault_drive_ >= kNumCables) return std::nullopt;
@@ -505,6 +501,7 @@ void Firmware::step(std::int64_t now_ns, bool overran) noexcept {
     state_since_ns_ = now_ns;
   }
   ++counters_.steps;
+  last_step_ns_ = now_ns;
   if (overran) ++counters_.overruns;
   telemetry_.t_s = seconds_between(t0_ns_, now_ns);
   telemetry_.overran = overran;

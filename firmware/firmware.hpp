@@ -262,6 +262,7 @@ class Firmware {
   std::int64_t next_diagnostics_ns_ = 0;
   std::size_t diagnostics_next_ = 0;  // drive * 3 + which of the three
   std::int64_t observe_until_ns_ = 0;
+  std::int64_t last_step_ns_ = 0;  // now_ns of the last step()
   PretensionCheck pretension_;
   // HOLDING's and FAULT_HOLD's reference (along the path from TRACKING,
   // straight from a stop under way) and LANDING's.

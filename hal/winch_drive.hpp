@@ -71,7 +71,6 @@ class WinchDrive {
     answers_ = DriveAnswers{};
     return a;
   }
-  [[nodiscard]] const DriveAnswers& answers() const noexcept { return answers_; }
 
   // Offer a decoded frame received on `bus` at rx_ns. Returns true if it was
   // addressed to this drive (whether used or rejected).

@@ -16,6 +16,7 @@
 #include "hal/odrive_can.hpp"
 #include "hal/odrive_sdo.hpp"
 #include "loader/config.hpp"
+#include "scripted_bus.hpp"
 
 namespace cdpr {
 namespace {
@@ -26,29 +27,7 @@ using odrive::DriveSetting;
 constexpr double kPeriod_s = 1e-3;
 constexpr std::int64_t kPeriod_ns = 1'000'000;
 
-class ScriptedBus final : public CanBus {
- public:
-  std::vector<TimedFrame> inbox;  // delivered by the next drain()
-  std::vector<CanFrame> sent;     // every frame sent
-  BusCounters bus_counters{};
-
-  [[nodiscard]] std::string_view name() const noexcept override { return "scripted"; }
-  [[nodiscard]] SendResult send(const CanFrame& f) noexcept override {
-    sent.push_back(f);
-    return SendResult::kQueued;
-  }
-  [[nodiscard]] std::size_t drain(std::span<TimedFrame> out) noexcept override {
-    std::size_t n = 0;
-    while (n < out.size() && !inbox.empty()) {
-      out[n++] = inbox.front();
-      inbox.erase(inbox.begin());
-    }
-    return n;
-  }
-  [[nodiscard]] bool receive(TimedFrame&, std::int64_t) noexcept override { return false; }
-  [[nodiscard]] BusState state() const noexcept override { return BusState::kErrorActive; }
-  [[nodiscard]] const BusCounters& counters() const noexcept override { return bus_counters; }
-};
+using testing::ScriptedBus;
 
 // A scripted ODrive 0.6.10 on hardware 6.2.0 holding the rig file's
 // settings; each field below makes it misbehave.

@@ -10,39 +10,14 @@
 #include <vector>
 
 #include "hal/odrive_can.hpp"
+#include "scripted_bus.hpp"
 
 namespace cdpr {
 namespace {
 
 constexpr double kPeriod_s = 1e-3;
 
-class ScriptedBus final : public CanBus {
- public:
-  std::vector<TimedFrame> inbox;  // delivered by the next drain()s
-  std::vector<CanFrame> sent;
-  SendResult send_result = SendResult::kQueued;
-  BusState bus_state = BusState::kErrorActive;
-  BusCounters bus_counters{};
-  int drains = 0;
-
-  [[nodiscard]] std::string_view name() const noexcept override { return "scripted"; }
-  [[nodiscard]] SendResult send(const CanFrame& f) noexcept override {
-    sent.push_back(f);
-    return send_result;
-  }
-  [[nodiscard]] std::size_t drain(std::span<TimedFrame> out) noexcept override {
-    ++drains;
-    std::size_t n = 0;
-    while (n < out.size() && next_ < inbox.size()) out[n++] = inbox[next_++];
-    return n;
-  }
-  [[nodiscard]] bool receive(TimedFrame&, std::int64_t) noexcept override { return false; }
-  [[nodiscard]] BusState state() const noexcept override { return bus_state; }
-  [[nodiscard]] const BusCounters& counters() const noexcept override { return bus_counters; }
-
- private:
-  std::size_t next_ = 0;
-};
+using testing::ScriptedBus;
 
 template <class Msg>
 TimedFrame frame(std::uint8_t node, const Msg& m, std::int64_t t_ns) {

@@ -12,34 +12,14 @@
 #include <vector>
 
 #include "hal/odrive_sdo.hpp"
+#include "scripted_bus.hpp"
 
 namespace cdpr {
 namespace {
 
 using odrive::Cmd;
 
-class ScriptedBus final : public CanBus {
- public:
-  std::vector<TimedFrame> inbox;
-  std::vector<CanFrame> sent;
-  BusCounters bus_counters{};
-  [[nodiscard]] std::string_view name() const noexcept override { return "scripted"; }
-  [[nodiscard]] SendResult send(const CanFrame& f) noexcept override {
-    sent.push_back(f);
-    return SendResult::kQueued;
-  }
-  [[nodiscard]] std::size_t drain(std::span<TimedFrame> out) noexcept override {
-    std::size_t n = 0;
-    while (n < out.size() && !inbox.empty()) {
-      out[n++] = inbox.front();
-      inbox.erase(inbox.begin());
-    }
-    return n;
-  }
-  [[nodiscard]] bool receive(TimedFrame&, std::int64_t) noexcept override { return false; }
-  [[nodiscard]] BusState state() const noexcept override { return BusState::kErrorActive; }
-  [[nodiscard]] const BusCounters& counters() const noexcept override { return bus_counters; }
-};
+using testing::ScriptedBus;
 
 // Node 5 is configured (heartbeat every 100 ms, answers Get_Version,
 // Get_Error, Address and SDO on endpoint 232); two drives without a node id
